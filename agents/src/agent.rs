@@ -1,0 +1,154 @@
+//! The Agent API: what the trainer asks of any policy.
+//!
+//! An agent has one or more policy *heads*. Each head has its own action distribution and value
+//! estimate, and may act only on some steps (a high-level head that picks a sub-goal every M
+//! steps); steps where a head did not act are masked out of its loss. At rollout time the agent
+//! samples (`act`); in the PPO update it re-evaluates stored actions (`evaluate`) and returns any
+//! named auxiliary losses, which the trainer weights from the config.
+
+use burn::prelude::*;
+use hwmrl_envs::{Actions, ObsBatch, ObsSpace};
+use rand::RngCore;
+
+/// A policy head: its name (for logging) and number of discrete choices.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeadSpec {
+    pub name: &'static str,
+    pub num_actions: usize,
+}
+
+/// How `act` chooses actions.
+pub enum ActMode<'a> {
+    Sample(&'a mut dyn RngCore),
+    /// The most likely action (evaluation).
+    Greedy,
+}
+
+/// One head's decisions for a batch of envs at one step.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HeadAct {
+    pub action: Vec<usize>,
+    pub log_prob: Vec<f32>,
+    pub value: Vec<f32>,
+    /// Whether the head chose an action at this step (false: its loss ignores the step).
+    pub acted: Vec<bool>,
+}
+
+/// The result of one `act` call.
+pub struct Act {
+    /// What the envs receive.
+    pub env_actions: Actions,
+    /// One entry per head, in `heads()` order.
+    pub heads: Vec<HeadAct>,
+    /// Per-env data the agent needs again in `evaluate` (recurrent state before this step,
+    /// graph snapshots, …); a batch of `extras_space()`.
+    pub extras: ObsBatch,
+    /// Per-env named scalars worth logging or tracing (e.g. α, β, predicted risk).
+    pub diagnostics: Vec<(String, Vec<f32>)>,
+}
+
+/// A minibatch for the PPO update, time-major: row `t * batch + b` is step `t` of sequence `b`.
+/// Feed-forward agents get `seq_len == 1`.
+pub struct TrainBatch {
+    pub seq_len: usize,
+    pub batch: usize,
+    pub obs: ObsBatch,
+    /// Env info fields (labels) of each step.
+    pub info: ObsBatch,
+    /// `extras_space()` rows stored at rollout time.
+    pub extras: ObsBatch,
+    /// `label_space()` rows built by `build_labels` after the rollout.
+    pub labels: ObsBatch,
+    /// Whether each step began a new episode (recurrent state resets there).
+    pub episode_start: Vec<bool>,
+    /// Stored actions per head.
+    pub actions: Vec<Vec<usize>>,
+}
+
+impl TrainBatch {
+    pub fn len(&self) -> usize {
+        self.seq_len * self.batch
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// One head's re-evaluation of stored actions: `[rows]` tensors with gradients.
+pub struct HeadEval {
+    pub log_prob: Tensor<1>,
+    pub entropy: Tensor<1>,
+    pub value: Tensor<1>,
+}
+
+/// What `evaluate` returns.
+pub struct Evaluation {
+    pub heads: Vec<HeadEval>,
+    /// Named auxiliary losses (scalars, shape [1]), weighted by the trainer.
+    pub aux_losses: Vec<(&'static str, Tensor<1>)>,
+    /// Named metrics of the auxiliary heads (accuracy, AUC, …), logged as they are.
+    pub aux_metrics: Vec<(&'static str, f64)>,
+}
+
+/// Time-ordered rollout data an agent may turn into labels (e.g. "a contact within the next K
+/// steps"): `[steps][envs]` rows, as the envs produced them.
+pub struct RolloutView<'a> {
+    pub steps: usize,
+    pub envs: usize,
+    pub info: &'a [ObsBatch],
+    pub extras: &'a [ObsBatch],
+    pub episode_start: &'a [Vec<bool>],
+}
+
+/// Per-env state kept across `act` calls (recurrent state, online graphs …).
+pub trait Memory: Send {
+    /// Forget env `i`'s state (a new episode begins).
+    fn reset(&mut self, env: usize);
+}
+
+/// An agent: a burn module plus the rollout-time logic around it.
+pub trait Agent: Module + Clone + Send + Sync + core::fmt::Debug + 'static {
+    type Memory: Memory;
+
+    fn heads(&self) -> Vec<HeadSpec>;
+    /// True when `evaluate` needs whole sequences (minibatches of env sequences, BPTT).
+    fn recurrent(&self) -> bool;
+    /// Names of the auxiliary losses `evaluate` returns (each needs a weight in the config).
+    fn aux_loss_names(&self) -> Vec<&'static str> {
+        Vec::new()
+    }
+    fn extras_space(&self) -> ObsSpace {
+        ObsSpace::default()
+    }
+    fn label_space(&self) -> ObsSpace {
+        ObsSpace::default()
+    }
+
+    fn new_memory(&self, num_envs: usize) -> Self::Memory;
+
+    /// Choose actions for every env. `episode_start[i]`: env i's observation begins an episode.
+    /// Runs without gradients (the trainer passes `self.valid()`).
+    fn act(
+        &self,
+        obs: &ObsBatch,
+        episode_start: &[bool],
+        memory: &mut Self::Memory,
+        mode: ActMode,
+    ) -> Act;
+
+    /// Values of each head for observations of the given envs, with their current memory and
+    /// without advancing it (bootstrapping at the rollout's end and after truncation).
+    fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &Self::Memory) -> Vec<Vec<f32>>;
+
+    /// Labels that need the time order of the rollout; one `label_space()` batch per step.
+    fn build_labels(&self, rollout: &RolloutView) -> Vec<ObsBatch> {
+        let space = self.label_space();
+        (0..rollout.steps)
+            .map(|_| ObsBatch::zeros(&space, rollout.envs))
+            .collect()
+    }
+
+    /// Re-evaluate stored actions with gradients, and compute the auxiliary losses.
+    fn evaluate(&self, batch: &TrainBatch) -> Evaluation;
+}

@@ -1,0 +1,109 @@
+//! The categorical distribution of a discrete policy head.
+
+use burn::prelude::*;
+use burn::tensor::activation::{log_softmax, softmax};
+use rand::Rng;
+
+use crate::tensor::int_tensor;
+
+/// Log-probabilities of `actions` and the entropy, for `logits` [rows, n].
+pub fn log_prob_entropy(logits: Tensor<2>, actions: &[usize]) -> (Tensor<1>, Tensor<1>) {
+    let device = logits.device();
+    let log_p = log_softmax(logits, 1);
+    let idx = int_tensor(actions, &device).unsqueeze_dim::<2>(1);
+    let chosen = log_p.clone().gather(1, idx).squeeze_dim::<1>(1);
+    let entropy = (log_p.clone().exp() * log_p)
+        .sum_dim(1)
+        .squeeze_dim::<1>(1)
+        .neg();
+    (chosen, entropy)
+}
+
+/// Per row: an action (sampled with `rng`, or the arg-max when `rng` is `None`) and its
+/// log-probability. `logits` is [rows, n] row-major on the CPU.
+pub fn choose(
+    logits: &[f32],
+    n: usize,
+    mut rng: Option<&mut dyn rand::RngCore>,
+) -> (Vec<usize>, Vec<f32>) {
+    let rows = logits.len() / n;
+    let mut actions = Vec::with_capacity(rows);
+    let mut log_probs = Vec::with_capacity(rows);
+    for row in logits.chunks(n) {
+        let max = row.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+        let log_z = max + row.iter().map(|&l| (l - max).exp()).sum::<f32>().ln();
+        let a = match rng.as_deref_mut() {
+            Some(rng) => {
+                let u: f32 = rng.random();
+                let mut acc = 0.0;
+                let mut pick = n - 1;
+                for (i, &l) in row.iter().enumerate() {
+                    acc += (l - log_z).exp();
+                    if u < acc {
+                        pick = i;
+                        break;
+                    }
+                }
+                pick
+            }
+            None => {
+                row.iter()
+                    .enumerate()
+                    .fold((0, f32::NEG_INFINITY), |best, (i, &l)| {
+                        if l > best.1 {
+                            (i, l)
+                        } else {
+                            best
+                        }
+                    })
+                    .0
+            }
+        };
+        actions.push(a);
+        log_probs.push(row[a] - log_z);
+    }
+    (actions, log_probs)
+}
+
+/// Softmax probabilities, for diagnostics.
+pub fn probs(logits: Tensor<2>) -> Tensor<2> {
+    softmax(logits, 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn greedy_picks_argmax_with_its_log_prob() {
+        let (a, lp) = choose(&[0.0, 2.0, 1.0, 5.0, 0.0, 0.0], 3, None);
+        assert_eq!(a, vec![1, 0]);
+        let z = (0f32.exp() + 2f32.exp() + 1f32.exp()).ln();
+        assert!((lp[0] - (2.0 - z)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn sampling_follows_the_probabilities() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let logits = [0.0f32, (3.0f32).ln()]; // p = 0.25, 0.75
+        let n = 20_000;
+        let ones = (0..n)
+            .filter(|_| choose(&logits, 2, Some(&mut rng)).0[0] == 1)
+            .count();
+        let p = ones as f64 / n as f64;
+        assert!((p - 0.75).abs() < 0.01, "p = {p}");
+    }
+
+    #[test]
+    fn log_prob_and_entropy_match_closed_form() {
+        let device = Device::flex();
+        let logits = Tensor::<2>::from_floats([[0.0, (3.0f32).ln()]], &device);
+        let (lp, ent) = log_prob_entropy(logits, &[1]);
+        let lp = crate::tensor::to_vec(lp)[0];
+        let ent = crate::tensor::to_vec(ent)[0];
+        assert!((lp - 0.75f32.ln()).abs() < 1e-6);
+        let h = -(0.25f32 * 0.25f32.ln() + 0.75 * 0.75f32.ln());
+        assert!((ent - h).abs() < 1e-6);
+    }
+}

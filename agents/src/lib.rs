@@ -1,0 +1,20 @@
+//! Agents for hwmrl, on burn.
+//!
+//! [`Agent`] is what the trainer asks of a policy: sample actions for a batch of envs (`act`),
+//! re-evaluate stored actions with gradients (`evaluate`), and name its auxiliary losses. Agents
+//! are picked by name from YAML through [`AgentConfig`].
+
+pub mod agent;
+pub mod distribution;
+pub mod gru;
+pub mod init;
+pub mod mlp;
+pub mod registry;
+pub mod spaces;
+pub mod tensor;
+
+pub use agent::{
+    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,
+};
+pub use registry::{AgentConfig, BuildError, WithAgent};
+pub use spaces::Spaces;

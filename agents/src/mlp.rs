@@ -1,0 +1,181 @@
+//! The feed-forward actor-critic of SB3's `MlpPolicy`: separate policy and value MLPs over the
+//! concatenated f32 observation fields.
+
+use burn::nn::Linear;
+use burn::prelude::*;
+use burn::tensor::activation::{relu, tanh};
+use hwmrl_envs::{Actions, ObsBatch};
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{
+    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, TrainBatch,
+};
+use crate::distribution::{choose, log_prob_entropy};
+use crate::init::{linear, HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN};
+use crate::spaces::Spaces;
+use crate::tensor::{concat_f32_fields, device_of, to_vec, to_vec2};
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Activation {
+    #[default]
+    Tanh,
+    Relu,
+}
+
+impl Activation {
+    pub fn apply<const D: usize>(self, x: Tensor<D>) -> Tensor<D> {
+        match self {
+            Activation::Tanh => tanh(x),
+            Activation::Relu => relu(x),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MlpConfig {
+    /// Hidden layer sizes, the same for the policy and the value network.
+    pub hidden: Vec<usize>,
+    pub activation: Activation,
+}
+
+impl Default for MlpConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![64, 64],
+            activation: Activation::Tanh,
+        }
+    }
+}
+
+/// A stack of hidden layers followed by an output layer.
+#[derive(Module, Debug)]
+pub struct Mlp {
+    hidden: Vec<Linear>,
+    out: Linear,
+    #[module(skip)]
+    activation: Activation,
+}
+
+impl Mlp {
+    pub fn new(
+        d_in: usize,
+        hidden: &[usize],
+        d_out: usize,
+        out_gain: f64,
+        activation: Activation,
+        device: &Device,
+    ) -> Self {
+        let mut layers = Vec::new();
+        let mut d = d_in;
+        for &h in hidden {
+            layers.push(linear(d, h, HIDDEN_GAIN, device));
+            d = h;
+        }
+        Self {
+            hidden: layers,
+            out: linear(d, d_out, out_gain, device),
+            activation,
+        }
+    }
+
+    pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
+        for layer in &self.hidden {
+            x = self.activation.apply(layer.forward(x));
+        }
+        self.out.forward(x)
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct MlpAgent {
+    policy: Mlp,
+    value: Mlp,
+    #[module(skip)]
+    num_actions: usize,
+}
+
+/// Feed-forward agents keep nothing between steps.
+pub struct NoMemory;
+
+impl Memory for NoMemory {
+    fn reset(&mut self, _env: usize) {}
+}
+
+impl MlpAgent {
+    pub fn new(cfg: &MlpConfig, spaces: &Spaces, device: &Device) -> Self {
+        let d_in = spaces.f32_obs_len();
+        let n = spaces.num_actions();
+        Self {
+            policy: Mlp::new(d_in, &cfg.hidden, n, POLICY_GAIN, cfg.activation, device),
+            value: Mlp::new(d_in, &cfg.hidden, 1, VALUE_GAIN, cfg.activation, device),
+            num_actions: n,
+        }
+    }
+
+    fn forward(&self, obs: &ObsBatch) -> (Tensor<2>, Tensor<1>) {
+        let x = concat_f32_fields(obs, &device_of(self));
+        (
+            self.policy.forward(x.clone()),
+            self.value.forward(x).squeeze_dim::<1>(1),
+        )
+    }
+}
+
+impl Agent for MlpAgent {
+    type Memory = NoMemory;
+
+    fn heads(&self) -> Vec<HeadSpec> {
+        vec![HeadSpec {
+            name: "policy",
+            num_actions: self.num_actions,
+        }]
+    }
+
+    fn recurrent(&self) -> bool {
+        false
+    }
+
+    fn new_memory(&self, _num_envs: usize) -> NoMemory {
+        NoMemory
+    }
+
+    fn act(&self, obs: &ObsBatch, _starts: &[bool], _memory: &mut NoMemory, mode: ActMode) -> Act {
+        let (logits, value) = self.forward(obs);
+        let rng = match mode {
+            ActMode::Sample(rng) => Some(rng),
+            ActMode::Greedy => None,
+        };
+        let (action, log_prob) = choose(&to_vec2(logits), self.num_actions, rng);
+        Act {
+            env_actions: Actions::Discrete(action.clone()),
+            heads: vec![HeadAct {
+                acted: vec![true; action.len()],
+                action,
+                log_prob,
+                value: to_vec(value),
+            }],
+            extras: ObsBatch::zeros(&self.extras_space(), obs.batch),
+            diagnostics: Vec::new(),
+        }
+    }
+
+    fn values(&self, obs: &ObsBatch, envs: &[usize], _memory: &NoMemory) -> Vec<Vec<f32>> {
+        vec![to_vec(self.forward(&obs.select_rows(envs)).1)]
+    }
+
+    fn evaluate(&self, batch: &TrainBatch) -> Evaluation {
+        let (logits, value) = self.forward(&batch.obs);
+        let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[0]);
+        Evaluation {
+            heads: vec![HeadEval {
+                log_prob,
+                entropy,
+                value,
+            }],
+            aux_losses: Vec::new(),
+            aux_metrics: Vec::new(),
+        }
+    }
+}

@@ -1,0 +1,53 @@
+//! The single-environment API, modelled on gymnasium's `reset` / `step`.
+
+use crate::space::{ActionSpace, ObsMut, ObsSpace};
+
+/// An action for one env.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Action<'a> {
+    Discrete(usize),
+    Continuous(&'a [f32]),
+}
+
+/// What one `step` returns besides the observation and info it writes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Step {
+    pub reward: f32,
+    /// The episode ended in a terminal state (do not bootstrap).
+    pub terminated: bool,
+    /// The episode was cut short, e.g. by a time limit (bootstrap from the final observation).
+    pub truncated: bool,
+}
+
+impl Step {
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+/// A named scalar describing a finished episode (`success`, `spl`, `collision`, …).
+pub type Metric = (&'static str, f64);
+
+/// A reinforcement-learning environment.
+///
+/// Observations and per-step info are written into caller-owned rows (see [`ObsMut`]) so that a
+/// [`crate::VecEnv`] can batch them without copies. `info_space` describes per-step labels
+/// (contact, distance to obstacles, semantic image, …) that training may store beside the
+/// observation; it is empty for envs without labels.
+pub trait Env: Send {
+    fn observation_space(&self) -> &ObsSpace;
+    fn action_space(&self) -> &ActionSpace;
+    fn info_space(&self) -> &ObsSpace;
+
+    /// Start a new episode. `Some(seed)` re-seeds the env's generator (as gymnasium's
+    /// `reset(seed=…)`); `None` continues the current stream.
+    fn reset(&mut self, seed: Option<u64>, obs: &mut ObsMut);
+
+    /// Advance one step. `info` is a row of `info_space`.
+    fn step(&mut self, action: Action, obs: &mut ObsMut, info: &mut ObsMut) -> Step;
+
+    /// Metrics of the episode that has just ended; called before the automatic reset.
+    fn episode_metrics(&self) -> Vec<Metric> {
+        Vec::new()
+    }
+}

@@ -1,0 +1,27 @@
+//! Environments for hwmrl.
+//!
+//! - [`Env`]: gymnasium-style `reset` / `step` for one environment, writing observations into
+//!   caller-owned rows.
+//! - [`VecEnv`]: many envs stepped in parallel with automatic reset, batched
+//!   structure-of-arrays buffers, and the final observation kept for truncation bootstrapping.
+//! - [`cartpole::CartPole`]: CartPole-v1, identical to gymnasium 1.4.
+//!
+//! ```
+//! use hwmrl_envs::{cartpole::CartPole, Actions, Env, VecEnv};
+//! let envs: Vec<Box<dyn Env>> = (0..4).map(|_| Box::new(CartPole::default()) as Box<dyn Env>).collect();
+//! let mut venv = VecEnv::new(envs, 2);
+//! venv.reset(42);
+//! venv.step(&Actions::Discrete(vec![0, 1, 0, 1]));
+//! assert_eq!(venv.rewards(), &[1.0; 4]);
+//! ```
+
+pub mod cartpole;
+mod env;
+mod seeding;
+mod space;
+mod vec_env;
+
+pub use env::{Action, Env, Metric, Step};
+pub use seeding::{env_seed, splitmix64};
+pub use space::{ActionSpace, Buffer, DType, FieldMut, FieldSpec, ObsBatch, ObsMut, ObsSpace};
+pub use vec_env::{Actions, EpisodeRecord, VecEnv};

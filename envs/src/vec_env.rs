@@ -1,0 +1,278 @@
+//! Many envs stepped together, on worker threads, with automatic reset.
+
+use crate::env::{Action, Env, Metric};
+use crate::seeding::env_seed;
+use crate::space::{ActionSpace, FieldMut, ObsBatch, ObsMut, ObsSpace};
+
+/// One action per env.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Actions {
+    Discrete(Vec<usize>),
+    /// `dim` scalars per env, row-major.
+    Continuous {
+        dim: usize,
+        data: Vec<f32>,
+    },
+}
+
+impl Actions {
+    pub fn len(&self) -> usize {
+        match self {
+            Actions::Discrete(a) => a.len(),
+            Actions::Continuous { dim, data } => data.len() / dim.max(&1),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn get(&self, i: usize) -> Action<'_> {
+        match self {
+            Actions::Discrete(a) => Action::Discrete(a[i]),
+            Actions::Continuous { dim, data } => Action::Continuous(&data[i * dim..(i + 1) * dim]),
+        }
+    }
+}
+
+/// An episode that ended during the last `step`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeRecord {
+    pub env: usize,
+    pub ret: f64,
+    pub len: usize,
+    pub metrics: Vec<Metric>,
+}
+
+impl EpisodeRecord {
+    pub fn metric(&self, name: &str) -> Option<f64> {
+        self.metrics
+            .iter()
+            .find(|(k, _)| *k == name)
+            .map(|(_, v)| *v)
+    }
+}
+
+struct Slot {
+    env: Box<dyn Env>,
+    ret: f64,
+    len: usize,
+}
+
+/// A vector of envs with batched observation, info and reward buffers.
+///
+/// After [`VecEnv::step`], `obs()` holds the observations the policy acts on next: for an env
+/// whose episode just ended, that is the first observation of its new episode, and the last
+/// observation of the old one is in `final_obs()` (so a truncated episode can bootstrap from it).
+/// Results do not depend on the number of threads: each env owns its generator.
+pub struct VecEnv {
+    slots: Vec<Slot>,
+    threads: usize,
+    obs_space: ObsSpace,
+    info_space: ObsSpace,
+    action_space: ActionSpace,
+    obs: ObsBatch,
+    final_obs: ObsBatch,
+    info: ObsBatch,
+    rewards: Vec<f32>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    finished: Vec<EpisodeRecord>,
+}
+
+impl VecEnv {
+    /// `threads` = 0 means one per available core.
+    pub fn new(envs: Vec<Box<dyn Env>>, threads: usize) -> Self {
+        assert!(!envs.is_empty(), "a VecEnv needs at least one env");
+        let obs_space = envs[0].observation_space().clone();
+        let info_space = envs[0].info_space().clone();
+        let action_space = envs[0].action_space().clone();
+        for e in &envs {
+            assert_eq!(
+                e.observation_space(),
+                &obs_space,
+                "all envs must share one observation space"
+            );
+        }
+        let n = envs.len();
+        let threads = if threads == 0 {
+            std::thread::available_parallelism().map_or(1, |p| p.get())
+        } else {
+            threads
+        }
+        .min(n);
+        Self {
+            slots: envs
+                .into_iter()
+                .map(|env| Slot {
+                    env,
+                    ret: 0.0,
+                    len: 0,
+                })
+                .collect(),
+            threads,
+            obs: ObsBatch::zeros(&obs_space, n),
+            final_obs: ObsBatch::zeros(&obs_space, n),
+            info: ObsBatch::zeros(&info_space, n),
+            obs_space,
+            info_space,
+            action_space,
+            rewards: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            finished: Vec::new(),
+        }
+    }
+
+    pub fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+    pub fn observation_space(&self) -> &ObsSpace {
+        &self.obs_space
+    }
+    pub fn info_space(&self) -> &ObsSpace {
+        &self.info_space
+    }
+    pub fn action_space(&self) -> &ActionSpace {
+        &self.action_space
+    }
+    pub fn obs(&self) -> &ObsBatch {
+        &self.obs
+    }
+    pub fn final_obs(&self) -> &ObsBatch {
+        &self.final_obs
+    }
+    pub fn info(&self) -> &ObsBatch {
+        &self.info
+    }
+    pub fn rewards(&self) -> &[f32] {
+        &self.rewards
+    }
+    pub fn terminated(&self) -> &[bool] {
+        &self.terminated
+    }
+    pub fn truncated(&self) -> &[bool] {
+        &self.truncated
+    }
+    /// Episodes that ended in the last step.
+    pub fn finished(&self) -> &[EpisodeRecord] {
+        &self.finished
+    }
+    /// Direct access to env `i`, e.g. to change its settings between curriculum stages.
+    pub fn env_mut(&mut self, i: usize) -> &mut dyn Env {
+        self.slots[i].env.as_mut()
+    }
+
+    /// Reset every env, env `i` seeded with [`env_seed`]`(seed, i)`.
+    pub fn reset(&mut self, seed: u64) {
+        for (i, (slot, mut row)) in self.slots.iter_mut().zip(self.obs.rows_mut()).enumerate() {
+            slot.env.reset(Some(env_seed(seed, i)), &mut row);
+            slot.ret = 0.0;
+            slot.len = 0;
+        }
+        self.rewards.fill(0.0);
+        self.terminated.fill(false);
+        self.truncated.fill(false);
+        self.finished.clear();
+    }
+
+    /// Step every env with its action, resetting those whose episode ended.
+    pub fn step(&mut self, actions: &Actions) {
+        let n = self.slots.len();
+        assert_eq!(actions.len(), n, "one action per env");
+        let mut work: Vec<Work<'_>> = self
+            .slots
+            .iter_mut()
+            .zip(self.obs.rows_mut())
+            .zip(self.final_obs.rows_mut())
+            .zip(self.info.rows_mut())
+            .zip(
+                self.rewards
+                    .iter_mut()
+                    .zip(self.terminated.iter_mut().zip(self.truncated.iter_mut())),
+            )
+            .enumerate()
+            .map(
+                |(i, ((((slot, obs), fin), info), (reward, (term, trunc))))| Work {
+                    index: i,
+                    action: actions.get(i),
+                    slot,
+                    obs,
+                    fin,
+                    info,
+                    reward,
+                    term,
+                    trunc,
+                    record: None,
+                },
+            )
+            .collect();
+
+        if self.threads <= 1 {
+            work.iter_mut().for_each(Work::run);
+        } else {
+            let chunk = n.div_ceil(self.threads);
+            crossbeam::scope(|s| {
+                let mut chunks = work.chunks_mut(chunk);
+                let first = chunks.next().expect("at least one env");
+                for c in chunks {
+                    s.spawn(move |_| c.iter_mut().for_each(Work::run));
+                }
+                first.iter_mut().for_each(Work::run);
+            })
+            .expect("an env panicked during step");
+        }
+        self.finished = work.into_iter().filter_map(|w| w.record).collect();
+    }
+}
+
+struct Work<'a> {
+    index: usize,
+    action: Action<'a>,
+    slot: &'a mut Slot,
+    obs: ObsMut<'a>,
+    fin: ObsMut<'a>,
+    info: ObsMut<'a>,
+    reward: &'a mut f32,
+    term: &'a mut bool,
+    trunc: &'a mut bool,
+    record: Option<EpisodeRecord>,
+}
+
+impl Work<'_> {
+    fn run(&mut self) {
+        let slot = &mut *self.slot;
+        let step = slot.env.step(self.action, &mut self.obs, &mut self.info);
+        slot.ret += step.reward as f64;
+        slot.len += 1;
+        *self.reward = step.reward;
+        *self.term = step.terminated;
+        *self.trunc = step.truncated;
+        if step.done() {
+            copy_row(&self.obs, &mut self.fin);
+            self.record = Some(EpisodeRecord {
+                env: self.index,
+                ret: slot.ret,
+                len: slot.len,
+                metrics: slot.env.episode_metrics(),
+            });
+            slot.env.reset(None, &mut self.obs);
+            slot.ret = 0.0;
+            slot.len = 0;
+        }
+    }
+}
+
+fn copy_row(src: &ObsMut, dst: &mut ObsMut) {
+    for (s, d) in src.fields.iter().zip(dst.fields.iter_mut()) {
+        match (s, d) {
+            (FieldMut::F32(s), FieldMut::F32(d)) => d.copy_from_slice(s),
+            (FieldMut::U8(s), FieldMut::U8(d)) => d.copy_from_slice(s),
+            (FieldMut::U16(s), FieldMut::U16(d)) => d.copy_from_slice(s),
+            _ => unreachable!("rows of one space share dtypes"),
+        }
+    }
+}
