@@ -1,1 +1,229 @@
-fn main() {}
+//! The `hwmrl` command line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use clap::{Parser, Subcommand};
+use hwmrl::config::{self, Experiment, Loaded};
+use hwmrl::progress::ProgressReporter;
+use hwmrl::trainer::{train, TrainOptions};
+
+#[derive(Parser)]
+#[command(
+    name = "hwmrl",
+    version,
+    about = "Reinforcement learning for visual navigation among moving obstacles"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train an agent as a config describes.
+    Train {
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override a config key, e.g. `--set trainer.total_steps=20000` (value parsed as YAML).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// The run directory (default: runs/<config name>-<seed>).
+        #[arg(long)]
+        run_dir: Option<PathBuf>,
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Continue the run in this directory from its latest checkpoint.
+        #[arg(long, value_name = "RUN_DIR")]
+        resume: Option<PathBuf>,
+        /// Stop after this many updates (the schedules still span the whole run).
+        #[arg(long)]
+        updates: Option<usize>,
+    },
+    /// Print the fully resolved config.
+    Config {
+        #[arg(long)]
+        config: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Evaluate a run's latest checkpoint deterministically.
+    Eval {
+        #[arg(long)]
+        run_dir: PathBuf,
+        #[arg(long, default_value_t = 20)]
+        episodes: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Override keys of the run's env for evaluation, e.g. `--set env.num_envs=4`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+}
+
+/// A failure, with the exit code it maps to: 2 for bad input, 1 for anything else.
+struct Failure {
+    code: u8,
+    message: String,
+}
+
+impl From<config::ConfigError> for Failure {
+    fn from(e: config::ConfigError) -> Self {
+        Failure {
+            code: 2,
+            message: e.to_string(),
+        }
+    }
+}
+
+fn fail(code: u8, message: impl ToString) -> Failure {
+    Failure {
+        code,
+        message: message.to_string(),
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Command::Config { config, sets } => {
+            let loaded: Loaded<Experiment> = config::load(&config, &sets)?;
+            print!("{}", config::to_yaml(&loaded.config));
+            Ok(())
+        }
+        Command::Train {
+            config,
+            mut sets,
+            run_dir,
+            seed,
+            resume,
+            updates,
+        } => {
+            if let Some(seed) = seed {
+                sets.push(format!("seed={seed}"));
+            }
+            let (config_path, run_dir, resuming) = match (resume, config, run_dir) {
+                (Some(dir), _, None) => (dir.join("config.yaml"), dir, true),
+                (Some(_), _, Some(_)) => {
+                    return Err(fail(
+                        2,
+                        "--resume names the run directory; do not also give --run-dir",
+                    ))
+                }
+                (None, Some(config), run_dir) => {
+                    let dir = run_dir.unwrap_or_else(|| default_run_dir(&config, seed));
+                    (config, dir, false)
+                }
+                (None, None, _) => {
+                    return Err(fail(2, "train needs --config FILE (or --resume RUN_DIR)"))
+                }
+            };
+            let loaded: Loaded<Experiment> = config::load(&config_path, &sets)?;
+            if !resuming {
+                if run_dir.join("checkpoints").exists() {
+                    return Err(fail(
+                        2,
+                        format!(
+                            "--run-dir {}: already holds a run; use --resume {0} to continue it",
+                            run_dir.display()
+                        ),
+                    ));
+                }
+                write_config(&run_dir, &loaded.config)?;
+            }
+            let stop = Arc::new(AtomicBool::new(false));
+            let flag = stop.clone();
+            ctrlc::set_handler(move || {
+                eprintln!("interrupted: finishing this update and saving a checkpoint");
+                flag.store(true, Ordering::SeqCst);
+            })
+            .map_err(|e| fail(1, e))?;
+            let opts = TrainOptions {
+                run_dir: run_dir.clone(),
+                resume: resuming,
+                max_updates: updates,
+                stop,
+                progress: ProgressReporter::from_config(loaded.config.logging.progress),
+            };
+            let summary = train(&loaded.config, &opts).map_err(|e| fail(1, e))?;
+            println!(
+                "{} after {} updates, {} env steps; run directory: {}",
+                if summary.interrupted {
+                    "stopped"
+                } else {
+                    "finished"
+                },
+                summary.updates,
+                summary.env_steps,
+                run_dir.display()
+            );
+            Ok(())
+        }
+        Command::Eval {
+            run_dir,
+            episodes,
+            seed,
+            json,
+            sets,
+        } => {
+            let loaded: Loaded<Experiment> = config::load(&run_dir.join("config.yaml"), &sets)?;
+            if episodes == 0 {
+                return Err(fail(2, "--episodes: must be >= 1"));
+            }
+            let report =
+                hwmrl::eval::evaluate(&loaded.config, &loaded.config.env, &run_dir, episodes, seed)
+                    .map_err(|e| fail(1, e))?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string(&report).expect("report serialises")
+                );
+            } else {
+                println!(
+                    "{} episodes: return {:.2} ± {:.2}, length {:.1}",
+                    report.episodes, report.mean_return, report.std_return, report.mean_length
+                );
+                for (k, v) in &report.metrics {
+                    println!("  {k}: {v:.3}");
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+fn default_run_dir(config: &std::path::Path, seed: Option<u64>) -> PathBuf {
+    let stem = config
+        .file_stem()
+        .map_or("run".into(), |s| s.to_string_lossy().into_owned());
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    PathBuf::from("runs").join(match seed {
+        Some(s) => format!("{stem}-seed{s}-{stamp}"),
+        None => format!("{stem}-{stamp}"),
+    })
+}
+
+/// The resolved config, stored in the run directory (atomically: tmp file + rename).
+fn write_config(run_dir: &std::path::Path, exp: &Experiment) -> Result<(), Failure> {
+    std::fs::create_dir_all(run_dir).map_err(|e| fail(1, format!("{}: {e}", run_dir.display())))?;
+    let tmp = run_dir.join(".config.yaml.tmp");
+    std::fs::write(&tmp, config::to_yaml(exp))
+        .map_err(|e| fail(1, format!("{}: {e}", tmp.display())))?;
+    std::fs::rename(&tmp, run_dir.join("config.yaml")).map_err(|e| fail(1, e))
+}

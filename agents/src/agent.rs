@@ -105,6 +105,9 @@ pub struct RolloutView<'a> {
 pub trait Memory: Send {
     /// Forget env `i`'s state (a new episode begins).
     fn reset(&mut self, env: usize);
+    /// The whole memory, for checkpoints (exact resumption).
+    fn snapshot(&self) -> serde_json::Value;
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), String>;
 }
 
 /// An agent: a burn module plus the rollout-time logic around it.

@@ -111,6 +111,21 @@ impl Memory for GruMemory {
     fn reset(&mut self, env: usize) {
         self.hidden[env * self.size..(env + 1) * self.size].fill(0.0);
     }
+    fn snapshot(&self) -> serde_json::Value {
+        serde_json::json!(self.hidden)
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), String> {
+        let hidden: Vec<f32> = serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
+        if hidden.len() != self.hidden.len() {
+            return Err(format!(
+                "hidden state of {} values, expected {}",
+                hidden.len(),
+                self.hidden.len()
+            ));
+        }
+        self.hidden = hidden;
+        Ok(())
+    }
 }
 
 impl GruAgent {

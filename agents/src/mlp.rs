@@ -101,6 +101,12 @@ pub struct NoMemory;
 
 impl Memory for NoMemory {
     fn reset(&mut self, _env: usize) {}
+    fn snapshot(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
+    fn restore(&mut self, _state: &serde_json::Value) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 impl MlpAgent {

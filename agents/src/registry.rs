@@ -42,6 +42,13 @@ impl AgentConfig {
         }
     }
 
+    /// The auxiliary losses the agent computes (each takes a weight from `loss_weights`).
+    pub fn aux_loss_names(&self) -> Vec<&'static str> {
+        match self {
+            AgentConfig::Mlp(_) | AgentConfig::Gru(_) => Vec::new(),
+        }
+    }
+
     /// Build the agent on `device` and hand it to `f`.
     pub fn build<F: WithAgent>(
         &self,

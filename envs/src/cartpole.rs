@@ -31,6 +31,14 @@ pub struct CartPole {
     action_space: ActionSpace,
 }
 
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Snapshot {
+    state: [f64; 4],
+    steps: usize,
+    steps_beyond_terminated: Option<usize>,
+    rng: ChaCha8Rng,
+}
+
 impl Default for CartPole {
     fn default() -> Self {
         Self::new(false)
@@ -94,6 +102,27 @@ impl Env for CartPole {
         }
         let state = std::array::from_fn(|_| self.rng.random_range(-0.05..0.05));
         self.set_state(state, obs);
+    }
+
+    fn snapshot(&self) -> Option<serde_json::Value> {
+        let state = Snapshot {
+            state: self.state,
+            steps: self.steps,
+            steps_beyond_terminated: self.steps_beyond_terminated,
+            rng: self.rng.clone(),
+        };
+        serde_json::to_value(state).ok()
+    }
+
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), String> {
+        let s: Snapshot = serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
+        (
+            self.state,
+            self.steps,
+            self.steps_beyond_terminated,
+            self.rng,
+        ) = (s.state, s.steps, s.steps_beyond_terminated, s.rng);
+        Ok(())
     }
 
     fn step(&mut self, action: Action, obs: &mut ObsMut, _info: &mut ObsMut) -> Step {

@@ -50,4 +50,15 @@ pub trait Env: Send {
     fn episode_metrics(&self) -> Vec<Metric> {
         Vec::new()
     }
+
+    /// The env's complete state (including its generator), for exact resumption of training;
+    /// `None` when the env does not support it (a resumed run then starts fresh episodes).
+    fn snapshot(&self) -> Option<serde_json::Value> {
+        None
+    }
+
+    /// Restore a state returned by `snapshot`.
+    fn restore(&mut self, _state: &serde_json::Value) -> Result<(), String> {
+        Err("this env cannot restore snapshots".into())
+    }
 }

@@ -87,7 +87,7 @@ impl ActionSpace {
 }
 
 /// The storage of one field for a whole batch: `[batch, ...shape]`, row-major.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Buffer {
     F32(Vec<f32>),
     U8(Vec<u8>),
@@ -168,7 +168,7 @@ impl<'a> ObsMut<'a> {
 
 /// Observations of `batch` envs, one contiguous buffer per field (structure of arrays), so a
 /// field becomes one tensor without per-env copies.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ObsBatch {
     pub batch: usize,
     pub row_lens: Vec<usize>,
@@ -227,27 +227,42 @@ impl ObsBatch {
         }
     }
 
+    /// A zeroed batch of `batch` rows with the same fields as `self`.
+    pub fn empty_like(&self, batch: usize) -> ObsBatch {
+        let fields = self
+            .fields
+            .iter()
+            .zip(&self.row_lens)
+            .map(|(b, &n)| match b {
+                Buffer::F32(_) => Buffer::F32(vec![0.0; n * batch]),
+                Buffer::U8(_) => Buffer::U8(vec![0; n * batch]),
+                Buffer::U16(_) => Buffer::U16(vec![0; n * batch]),
+            })
+            .collect();
+        ObsBatch {
+            batch,
+            row_lens: self.row_lens.clone(),
+            fields,
+        }
+    }
+
     /// A batch holding only the given rows of `self`, in that order.
     pub fn select_rows(&self, rows: &[usize]) -> ObsBatch {
-        let mut out = ObsBatch {
-            batch: rows.len(),
-            row_lens: self.row_lens.clone(),
-            fields: self
-                .fields
-                .iter()
-                .zip(&self.row_lens)
-                .map(|(b, &n)| match b {
-                    Buffer::F32(_) => Buffer::F32(vec![0.0; n * rows.len()]),
-                    Buffer::U8(_) => Buffer::U8(vec![0; n * rows.len()]),
-                    Buffer::U16(_) => Buffer::U16(vec![0; n * rows.len()]),
-                })
-                .collect(),
-        };
-        for (dst, &src) in rows.iter().enumerate() {
-            out.copy_row_from(dst, self, src);
-        }
-        out
+        gather_rows(std::slice::from_ref(self), rows.iter().map(|&r| (0, r)))
     }
+}
+
+/// Rows `(batch index, row)` of several batches with the same fields, stacked in order (to
+/// assemble minibatches from a rollout stored one batch per step).
+pub fn gather_rows(
+    batches: &[ObsBatch],
+    rows: impl ExactSizeIterator<Item = (usize, usize)>,
+) -> ObsBatch {
+    let mut out = batches[0].empty_like(rows.len());
+    for (dst, (b, r)) in rows.enumerate() {
+        out.copy_row_from(dst, &batches[b], r);
+    }
+    out
 }
 
 fn push_chunks<'a, T>(

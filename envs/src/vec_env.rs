@@ -53,6 +53,15 @@ impl EpisodeRecord {
     }
 }
 
+/// Everything needed to continue a `VecEnv` exactly where it was.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct VecEnvSnapshot {
+    envs: Vec<serde_json::Value>,
+    returns: Vec<f64>,
+    lengths: Vec<usize>,
+    obs: ObsBatch,
+}
+
 struct Slot {
     env: Box<dyn Env>,
     ret: f64,
@@ -164,6 +173,38 @@ impl VecEnv {
     /// Direct access to env `i`, e.g. to change its settings between curriculum stages.
     pub fn env_mut(&mut self, i: usize) -> &mut dyn Env {
         self.slots[i].env.as_mut()
+    }
+
+    /// The state of every env and of the batch, when every env supports snapshots.
+    pub fn snapshot(&self) -> Option<VecEnvSnapshot> {
+        let envs = self
+            .slots
+            .iter()
+            .map(|s| s.env.snapshot())
+            .collect::<Option<Vec<_>>>()?;
+        Some(VecEnvSnapshot {
+            envs,
+            returns: self.slots.iter().map(|s| s.ret).collect(),
+            lengths: self.slots.iter().map(|s| s.len).collect(),
+            obs: self.obs.clone(),
+        })
+    }
+
+    pub fn restore(&mut self, snap: &VecEnvSnapshot) -> Result<(), String> {
+        if snap.envs.len() != self.slots.len() || snap.obs.row_lens != self.obs.row_lens {
+            return Err(format!(
+                "snapshot of {} envs does not fit {} envs",
+                snap.envs.len(),
+                self.slots.len()
+            ));
+        }
+        for (i, slot) in self.slots.iter_mut().enumerate() {
+            slot.env.restore(&snap.envs[i])?;
+            slot.ret = snap.returns[i];
+            slot.len = snap.lengths[i];
+        }
+        self.obs = snap.obs.clone();
+        Ok(())
     }
 
     /// Reset every env, env `i` seeded with [`env_seed`]`(seed, i)`.

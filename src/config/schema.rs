@@ -1,0 +1,333 @@
+//! The experiment schema: every key a config file may hold, with its default and its checks.
+//! This file is the one place the schema is documented (README links here).
+
+use std::collections::BTreeMap;
+
+use hwmrl_agents::AgentConfig;
+use serde::{Deserialize, Serialize};
+
+use super::loader::{Invalid, Validate};
+
+/// A whole experiment.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Experiment {
+    /// Seeds envs, network initialisation and action sampling.
+    pub seed: u64,
+    pub env: EnvConfig,
+    /// `name` picks the agent (`mlp`, `gru`, …); other keys configure it.
+    pub agent: AgentConfig,
+    pub trainer: TrainerConfig,
+    pub curriculum: Curriculum,
+    /// Weight of each auxiliary loss the agent defines (λ1–λ4 for the navigation agent).
+    pub loss_weights: BTreeMap<String, f64>,
+    pub logging: LoggingConfig,
+}
+
+/// Which environment, how many copies, on how many threads.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// `CartPole-v1` or `nav`.
+    pub id: String,
+    pub num_envs: usize,
+    /// Worker threads stepping the envs; 0 = one per core.
+    pub threads: usize,
+    /// Settings of CartPole (only with `id: CartPole-v1`).
+    pub cartpole: Option<CartPoleConfig>,
+    /// Settings of the navigation world (only with `id: nav`), see `hwmrl_envs::nav::NavConfig`.
+    pub nav: Option<serde_yaml::Value>,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            id: "CartPole-v1".into(),
+            num_envs: 8,
+            threads: 1,
+            cartpole: None,
+            nav: None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CartPoleConfig {
+    /// Hide the velocities (x_dot, θ_dot), so that a policy needs memory.
+    pub mask_velocity: bool,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Schedule {
+    Constant,
+    /// From the initial value down to 0 at the end of training (SB3's `lin_`).
+    #[default]
+    Linear,
+}
+
+impl Schedule {
+    /// The value at `progress` ∈ [0, 1] of training.
+    pub fn at(self, initial: f64, progress: f64) -> f64 {
+        match self {
+            Schedule::Constant => initial,
+            Schedule::Linear => initial * (1.0 - progress),
+        }
+    }
+}
+
+/// PPO's hyper-parameters (names as Stable-Baselines3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainerConfig {
+    pub total_steps: u64,
+    /// Rollout length per env.
+    pub n_steps: usize,
+    /// Samples per minibatch.
+    pub batch_size: usize,
+    pub n_epochs: usize,
+    pub gamma: f64,
+    pub gae_lambda: f64,
+    pub learning_rate: f64,
+    pub lr_schedule: Schedule,
+    pub clip_range: f64,
+    pub clip_schedule: Schedule,
+    /// Clip the value change per update (None: no value clipping).
+    pub clip_range_vf: Option<f64>,
+    pub ent_coef: f64,
+    pub vf_coef: f64,
+    /// Global gradient-norm clipping over all parameters.
+    pub max_grad_norm: f64,
+    /// Stop an update's epochs early when the approximate KL passes 1.5 × this.
+    pub target_kl: Option<f64>,
+    pub normalize_advantage: bool,
+    pub adam_eps: f64,
+    /// Recurrent agents: train on chunks of this many steps (None: whole rollouts).
+    pub seq_len: Option<usize>,
+    /// Write a checkpoint every this many updates (and at the end).
+    pub checkpoint_every: usize,
+    /// Episodes averaged in `rollout/ep_rew_mean` and the curriculum's windows.
+    pub stats_window: usize,
+}
+
+impl Default for TrainerConfig {
+    fn default() -> Self {
+        Self {
+            total_steps: 100_000,
+            n_steps: 2048,
+            batch_size: 64,
+            n_epochs: 10,
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            learning_rate: 3e-4,
+            lr_schedule: Schedule::Constant,
+            clip_range: 0.2,
+            clip_schedule: Schedule::Constant,
+            clip_range_vf: None,
+            ent_coef: 0.0,
+            vf_coef: 0.5,
+            max_grad_norm: 0.5,
+            target_kl: None,
+            normalize_advantage: true,
+            adam_eps: 1e-5,
+            seq_len: None,
+            checkpoint_every: 50,
+            stats_window: 100,
+        }
+    }
+}
+
+/// A list of stages; each overrides env settings until its rule says to advance.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Curriculum {
+    pub stages: Vec<Stage>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stage {
+    pub name: String,
+    /// Merged onto the `env` section while the stage lasts (e.g. `{nav: {obstacles: {preset: mild}}}`).
+    #[serde(default)]
+    pub env: serde_yaml::Value,
+    /// When to move to the next stage; the last stage may omit it.
+    #[serde(default)]
+    pub until: Option<Advance>,
+}
+
+/// An advance rule.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum Advance {
+    /// After this many env steps spent in the stage.
+    EnvSteps(u64),
+    /// When the success rate over the last `window` episodes reaches `threshold`.
+    SuccessRate { threshold: f64, window: usize },
+    /// When the mean return over the last `window` episodes reaches `threshold`.
+    MeanReturn { threshold: f64, window: usize },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoggingConfig {
+    /// Write TensorBoard event files into the run directory.
+    pub tensorboard: bool,
+    /// Log every this many updates.
+    pub log_every: usize,
+    /// `auto` (a progress bar on a terminal, log lines otherwise), `bar` or `lines`.
+    pub progress: Progress,
+}
+
+impl Default for LoggingConfig {
+    fn default() -> Self {
+        Self {
+            tensorboard: true,
+            log_every: 1,
+            progress: Progress::Auto,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Progress {
+    #[default]
+    Auto,
+    Bar,
+    Lines,
+}
+
+fn check(ok: bool, key: &str, message: impl FnOnce() -> String) -> Result<(), Invalid> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Invalid {
+            key: key.to_string(),
+            message: message(),
+        })
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<(), Invalid> {
+    check(v > 0.0 && v.is_finite(), key, || {
+        format!("must be > 0, got {v}")
+    })
+}
+
+fn unit(key: &str, v: f64) -> Result<(), Invalid> {
+    check((0.0..=1.0).contains(&v), key, || {
+        format!("must be in [0, 1], got {v}")
+    })
+}
+
+fn non_negative(key: &str, v: f64) -> Result<(), Invalid> {
+    check(v >= 0.0 && v.is_finite(), key, || {
+        format!("must be >= 0, got {v}")
+    })
+}
+
+fn at_least_one(key: &str, v: usize) -> Result<(), Invalid> {
+    check(v >= 1, key, || format!("must be >= 1, got {v}"))
+}
+
+impl Validate for TrainerConfig {
+    fn validate(&self) -> Result<(), Invalid> {
+        check(self.total_steps >= 1, "trainer.total_steps", || {
+            "must be >= 1, got 0".into()
+        })?;
+        at_least_one("trainer.n_steps", self.n_steps)?;
+        at_least_one("trainer.batch_size", self.batch_size)?;
+        at_least_one("trainer.n_epochs", self.n_epochs)?;
+        unit("trainer.gamma", self.gamma)?;
+        unit("trainer.gae_lambda", self.gae_lambda)?;
+        positive("trainer.learning_rate", self.learning_rate)?;
+        positive("trainer.clip_range", self.clip_range)?;
+        if let Some(c) = self.clip_range_vf {
+            positive("trainer.clip_range_vf", c)?;
+        }
+        non_negative("trainer.ent_coef", self.ent_coef)?;
+        non_negative("trainer.vf_coef", self.vf_coef)?;
+        positive("trainer.max_grad_norm", self.max_grad_norm)?;
+        if let Some(k) = self.target_kl {
+            positive("trainer.target_kl", k)?;
+        }
+        positive("trainer.adam_eps", self.adam_eps)?;
+        if let Some(l) = self.seq_len {
+            at_least_one("trainer.seq_len", l)?;
+            check(self.n_steps % l == 0, "trainer.seq_len", || {
+                format!("must divide trainer.n_steps ({}), got {l}", self.n_steps)
+            })?;
+        }
+        at_least_one("trainer.checkpoint_every", self.checkpoint_every)?;
+        at_least_one("trainer.stats_window", self.stats_window)
+    }
+}
+
+impl Validate for EnvConfig {
+    fn validate(&self) -> Result<(), Invalid> {
+        at_least_one("env.num_envs", self.num_envs)?;
+        match self.id.as_str() {
+            "CartPole-v1" => check(self.nav.is_none(), "env.nav", || {
+                "given, but env.id is CartPole-v1".into()
+            }),
+            "nav" => check(self.cartpole.is_none(), "env.cartpole", || {
+                "given, but env.id is nav".into()
+            }),
+            other => Err(Invalid {
+                key: "env.id".into(),
+                message: format!("unknown env `{other}` (known: CartPole-v1, nav)"),
+            }),
+        }
+    }
+}
+
+impl Validate for Experiment {
+    fn validate(&self) -> Result<(), Invalid> {
+        self.env.validate()?;
+        self.trainer.validate()?;
+        check(self.logging.log_every >= 1, "logging.log_every", || {
+            "must be >= 1, got 0".into()
+        })?;
+        let known = self.agent.aux_loss_names();
+        for (name, &w) in &self.loss_weights {
+            let key = format!("loss_weights.{name}");
+            check(known.contains(&name.as_str()), &key, || {
+                format!(
+                    "agent `{}` has no auxiliary loss `{name}` (it has: {})",
+                    self.agent.name(),
+                    list(&known)
+                )
+            })?;
+            non_negative(&key, w)?;
+        }
+        for (i, stage) in self.curriculum.stages.iter().enumerate() {
+            let key = format!("curriculum.stages.{i}.until");
+            match &stage.until {
+                Some(Advance::EnvSteps(n)) => {
+                    check(*n >= 1, &key, || "env_steps must be >= 1".into())?
+                }
+                Some(Advance::SuccessRate { threshold, window }) => {
+                    unit(&format!("{key}.success_rate.threshold"), *threshold)?;
+                    at_least_one(&format!("{key}.success_rate.window"), *window)?;
+                }
+                Some(Advance::MeanReturn { window, .. }) => {
+                    at_least_one(&format!("{key}.mean_return.window"), *window)?
+                }
+                None => check(i + 1 == self.curriculum.stages.len(), &key, || {
+                    "only the last stage may omit `until`".into()
+                })?,
+            }
+        }
+        Ok(())
+    }
+}
+
+fn list(names: &[&str]) -> String {
+    if names.is_empty() {
+        "none".into()
+    } else {
+        names.join(", ")
+    }
+}

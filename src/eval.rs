@@ -1,0 +1,119 @@
+//! Deterministic evaluation of a run's latest checkpoint: greedy actions, `episodes` episodes
+//! spread evenly over the envs (as SB3's `evaluate_policy`, so short episodes are not favoured).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use burn::prelude::*;
+use hwmrl_agents::{ActMode, Agent, Spaces, WithAgent};
+use hwmrl_envs::VecEnv;
+use serde::Serialize;
+
+use crate::checkpoint;
+use crate::config::{EnvConfig, Experiment};
+use crate::env_factory::make_vec_env;
+use crate::stats::{std_population, summarize, Summary};
+use crate::trainer::TrainError;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct EvalReport {
+    pub episodes: usize,
+    pub seed: u64,
+    pub mean_return: f64,
+    pub std_return: f64,
+    pub mean_length: f64,
+    /// The mean of each episode metric the env reports (success, spl, …).
+    pub metrics: BTreeMap<String, f64>,
+    /// Mean, sd and 95% CI of the return, the length and every metric.
+    pub summary: BTreeMap<String, Summary>,
+    pub checkpoint: String,
+}
+
+/// Evaluate `run_dir`'s latest checkpoint of `exp` on the env `env` (the run's env, possibly
+/// with evaluation overrides such as another split or scenario).
+pub fn evaluate(
+    exp: &Experiment,
+    env: &EnvConfig,
+    run_dir: &Path,
+    episodes: usize,
+    seed: u64,
+) -> Result<EvalReport, TrainError> {
+    let ckpt = checkpoint::latest(run_dir)?;
+    let mut venv = make_vec_env(env)?;
+    venv.reset(seed);
+    let spaces = Spaces {
+        obs: venv.observation_space().clone(),
+        action: venv.action_space().clone(),
+        info: venv.info_space().clone(),
+    };
+    let device = Device::flex();
+    let (returns, lengths, metrics) = exp.agent.build(
+        &spaces,
+        &device,
+        Episodes {
+            venv,
+            episodes,
+            ckpt: &ckpt,
+        },
+    )??;
+    let mut summary = BTreeMap::new();
+    summary.insert("return".to_string(), summarize(&returns));
+    summary.insert("length".to_string(), summarize(&lengths));
+    let mut means = BTreeMap::new();
+    for (k, v) in &metrics {
+        let s = summarize(v);
+        means.insert(k.clone(), s.mean);
+        summary.insert(k.clone(), s);
+    }
+    Ok(EvalReport {
+        episodes: returns.len(),
+        seed,
+        mean_return: summary["return"].mean,
+        std_return: std_population(&returns),
+        mean_length: summary["length"].mean,
+        metrics: means,
+        summary,
+        checkpoint: ckpt.display().to_string(),
+    })
+}
+
+type Results = (Vec<f64>, Vec<f64>, BTreeMap<String, Vec<f64>>);
+
+struct Episodes<'a> {
+    venv: VecEnv,
+    episodes: usize,
+    ckpt: &'a Path,
+}
+
+impl WithAgent for Episodes<'_> {
+    type Output = Result<Results, TrainError>;
+
+    fn run<A: Agent>(mut self, agent: A) -> Self::Output {
+        let agent = checkpoint::load_model(self.ckpt, agent)?;
+        let n = self.venv.num_envs();
+        let targets: Vec<usize> = (0..n).map(|i| (self.episodes + i) / n).collect();
+        let mut counts = vec![0usize; n];
+        let mut memory = agent.new_memory(n);
+        let mut starts = vec![true; n];
+        let (mut returns, mut lengths, mut metrics) =
+            (Vec::new(), Vec::new(), BTreeMap::<String, Vec<f64>>::new());
+        while counts.iter().zip(&targets).any(|(c, t)| c < t) {
+            let act = agent.act(self.venv.obs(), &starts, &mut memory, ActMode::Greedy);
+            self.venv.step(&act.env_actions);
+            for ep in self.venv.finished() {
+                if counts[ep.env] < targets[ep.env] {
+                    counts[ep.env] += 1;
+                    returns.push(ep.ret);
+                    lengths.push(ep.len as f64);
+                    for (k, v) in &ep.metrics {
+                        metrics.entry(k.to_string()).or_default().push(*v);
+                    }
+                }
+            }
+            starts = (0..n)
+                .map(|i| self.venv.terminated()[i] || self.venv.truncated()[i])
+                .collect();
+        }
+        Ok((returns, lengths, metrics))
+    }
+}

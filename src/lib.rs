@@ -1,0 +1,22 @@
+//! hwmrl: reinforcement learning for visual navigation among moving obstacles.
+//!
+//! This crate holds the trainer (PPO over the [`hwmrl_agents::Agent`] API), rollout storage,
+//! the config DSL, curricula, run directories, logging and the CLI. Environments live in
+//! `hwmrl-envs`, agents in `hwmrl-agents`.
+
+pub mod checkpoint;
+pub mod config;
+pub mod curriculum;
+pub mod env_factory;
+pub mod eval;
+pub mod gae;
+pub mod grad;
+pub mod logging;
+pub mod ppo;
+pub mod progress;
+pub mod rollout;
+pub mod stats;
+pub mod trainer;
+
+pub use hwmrl_agents as agents;
+pub use hwmrl_envs as envs;

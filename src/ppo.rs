@@ -1,0 +1,249 @@
+//! The PPO update, top to bottom: clipped surrogate, (optionally clipped) value loss, entropy
+//! bonus and weighted auxiliary losses; one global gradient norm; optional target-KL stop.
+//! Conventions follow Stable-Baselines3 (value loss = MSE, approx_kl = E[(r − 1) − log r]).
+
+use std::collections::BTreeMap;
+
+use burn::optim::{GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use hwmrl_agents::tensor::{float_tensor, mask_tensor};
+use hwmrl_agents::Agent;
+use rand::Rng;
+
+use crate::config::TrainerConfig;
+use crate::grad::clip_global_norm;
+use crate::rollout::{HeadBatch, Rollout};
+
+/// Scalars of one update, averaged over the minibatches that ran.
+#[derive(Clone, Debug, Default)]
+pub struct UpdateStats {
+    pub scalars: BTreeMap<String, f64>,
+    pub epochs_run: usize,
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error("non-finite {what} at epoch {epoch}, minibatch {minibatch}")]
+pub struct NonFinite {
+    pub what: String,
+    pub epoch: usize,
+    pub minibatch: usize,
+}
+
+/// Scheduled values for this update.
+pub struct Schedules {
+    pub learning_rate: f64,
+    pub clip_range: f64,
+}
+
+pub fn update<A: Agent>(
+    mut model: A,
+    optim: &mut ModuleOptimizer,
+    rollout: &Rollout,
+    cfg: &TrainerConfig,
+    sched: &Schedules,
+    loss_weights: &BTreeMap<String, f64>,
+    rng: &mut impl Rng,
+) -> Result<(A, UpdateStats), NonFinite> {
+    let device = hwmrl_agents::tensor::device_of(&model);
+    let heads = model.heads();
+    let mut sums: BTreeMap<String, (f64, usize)> = BTreeMap::new();
+    let mut add = |k: &str, v: f64| {
+        let e = sums.entry(k.to_string()).or_insert((0.0, 0));
+        e.0 += v;
+        e.1 += 1;
+    };
+    let clip = sched.clip_range;
+    let mut epochs_run = 0;
+
+    'epochs: for epoch in 0..cfg.n_epochs {
+        epochs_run = epoch + 1;
+        let minibatches = if model.recurrent() {
+            rollout.minibatches(cfg.batch_size, cfg.seq_len, rng)
+        } else {
+            rollout.sample_minibatches(cfg.batch_size, rng)
+        };
+        for (m, mb) in minibatches.iter().enumerate() {
+            let eval = model.evaluate(&rollout.train_batch(mb));
+            let mut loss = Tensor::<1>::zeros([1], &device);
+            let mut approx_kls = Vec::new();
+
+            for (h, (spec, out)) in heads.iter().zip(eval.heads).enumerate() {
+                let hb = rollout.head_batch(mb, h);
+                let n_acted = hb.acted.iter().filter(|&&a| a).count();
+                if n_acted == 0 {
+                    continue;
+                }
+                let mask = mask_tensor(&hb.acted, &device);
+                let masked_mean = |x: Tensor<1>| (x * mask.clone()).sum() / n_acted as f32;
+                let adv = float_tensor(advantages(&hb, cfg.normalize_advantage), &device);
+
+                // Clipped surrogate objective.
+                let log_ratio = out.log_prob - float_tensor(hb.old_log_prob.clone(), &device);
+                let ratio = log_ratio.clone().exp();
+                let pg1 = adv.clone() * ratio.clone();
+                let pg2 = adv * ratio.clone().clamp(1.0 - clip, 1.0 + clip);
+                let pg_loss = masked_mean(pg1.min_pair(pg2).neg());
+
+                // Value loss, optionally on values clipped around the rollout's.
+                let old_v = float_tensor(hb.old_value.clone(), &device);
+                let value = match cfg.clip_range_vf {
+                    Some(c) => old_v.clone() + (out.value - old_v).clamp(-c, c),
+                    None => out.value,
+                };
+                let v_loss =
+                    masked_mean((value - float_tensor(hb.ret.clone(), &device)).powf_scalar(2.0));
+                let entropy = masked_mean(out.entropy);
+
+                let kl = masked_mean((ratio.clone() - 1.0) - log_ratio);
+                let clipped = masked_mean((ratio - 1.0).abs().greater_elem(clip).float());
+                let (pg_v, v_v, ent_v, kl_v, cf_v) = (
+                    scalar(&pg_loss),
+                    scalar(&v_loss),
+                    scalar(&entropy),
+                    scalar(&kl),
+                    scalar(&clipped),
+                );
+                let p = prefix(spec.name, heads.len());
+                add(&format!("train/{p}policy_gradient_loss"), pg_v);
+                add(&format!("train/{p}value_loss"), v_v);
+                add(&format!("train/{p}entropy_loss"), -ent_v);
+                add(&format!("train/{p}approx_kl"), kl_v);
+                add(&format!("train/{p}clip_fraction"), cf_v);
+                approx_kls.push(kl_v);
+
+                loss = loss + pg_loss + v_loss * cfg.vf_coef - entropy * cfg.ent_coef;
+            }
+
+            for (name, aux) in eval.aux_losses {
+                let v = scalar(&aux);
+                if !v.is_finite() {
+                    return Err(NonFinite {
+                        what: format!("auxiliary loss `{name}`"),
+                        epoch,
+                        minibatch: m,
+                    });
+                }
+                add(&format!("train/{name}_loss"), v);
+                let w = loss_weights.get(name).copied().unwrap_or(1.0);
+                if w != 0.0 {
+                    loss = loss + aux * w;
+                }
+            }
+            for (name, v) in eval.aux_metrics {
+                add(&format!("train/{name}"), v);
+            }
+
+            let total = scalar(&loss);
+            if !total.is_finite() {
+                return Err(NonFinite {
+                    what: "loss".into(),
+                    epoch,
+                    minibatch: m,
+                });
+            }
+            add("train/loss", total);
+
+            // SB3 stops before stepping on the minibatch that overshoots the KL target.
+            if let Some(target) = cfg.target_kl {
+                if approx_kls.iter().any(|&kl| kl > 1.5 * target) {
+                    break 'epochs;
+                }
+            }
+
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            let (grads, norm) = clip_global_norm(&model, grads, cfg.max_grad_norm);
+            if !norm.is_finite() {
+                return Err(NonFinite {
+                    what: "gradient norm".into(),
+                    epoch,
+                    minibatch: m,
+                });
+            }
+            add("train/grad_norm", norm);
+            model = optim.step(sched.learning_rate, model, grads);
+        }
+    }
+
+    let mut scalars: BTreeMap<String, f64> = sums
+        .into_iter()
+        .map(|(k, (s, n))| (k, s / n as f64))
+        .collect();
+    for (h, spec) in heads.iter().enumerate() {
+        let data = &rollout.heads[h];
+        scalars.insert(
+            format!("train/{}explained_variance", prefix(spec.name, heads.len())),
+            explained_variance(&data.values, &data.returns, &data.acted),
+        );
+    }
+    scalars.insert("train/learning_rate".into(), sched.learning_rate);
+    scalars.insert("train/clip_range".into(), clip);
+    scalars.insert("train/n_epochs_run".into(), epochs_run as f64);
+    Ok((
+        model,
+        UpdateStats {
+            scalars,
+            epochs_run,
+        },
+    ))
+}
+
+/// Per-head tag prefix: none for a single head (SB3's names), `head/` for several.
+fn prefix(name: &str, heads: usize) -> String {
+    if heads == 1 {
+        String::new()
+    } else {
+        format!("{name}/")
+    }
+}
+
+fn scalar(t: &Tensor<1>) -> f64 {
+    t.clone().into_scalar::<f32>() as f64
+}
+
+/// The minibatch's advantages, normalised over the steps where the head acted.
+fn advantages(hb: &HeadBatch, normalize: bool) -> Vec<f32> {
+    if !normalize {
+        return hb.advantage.clone();
+    }
+    let acted: Vec<f64> = hb
+        .advantage
+        .iter()
+        .zip(&hb.acted)
+        .filter(|(_, &a)| a)
+        .map(|(&x, _)| x as f64)
+        .collect();
+    let n = acted.len() as f64;
+    let mean = acted.iter().sum::<f64>() / n;
+    // torch's std (unbiased), as SB3 uses.
+    let var = if acted.len() > 1 {
+        acted.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    let std = var.sqrt();
+    hb.advantage
+        .iter()
+        .map(|&x| ((x as f64 - mean) / (std + 1e-8)) as f32)
+        .collect()
+}
+
+/// 1 − Var[returns − values] / Var[returns], over the steps where the head acted.
+pub fn explained_variance(values: &[f32], returns: &[f32], acted: &[bool]) -> f64 {
+    let pairs: Vec<(f64, f64)> = values
+        .iter()
+        .zip(returns)
+        .zip(acted)
+        .filter(|(_, &a)| a)
+        .map(|((&v, &r), _)| (v as f64, r as f64))
+        .collect();
+    let var = |xs: &mut dyn Iterator<Item = f64>| {
+        let v: Vec<f64> = xs.collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64
+    };
+    let var_r = var(&mut pairs.iter().map(|p| p.1));
+    if var_r == 0.0 {
+        return f64::NAN;
+    }
+    1.0 - var(&mut pairs.iter().map(|p| p.1 - p.0)) / var_r
+}
