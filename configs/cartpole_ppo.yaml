@@ -1,25 +1,7 @@
-# PPO on CartPole-v1 with rl-zoo's tuned hyper-parameters (rl-baselines3-zoo, hyperparams/ppo.yml).
+# PPO on CartPole-v1 with rl-zoo's hyper-parameters and SB3's MlpPolicy (64-64 tanh).
+include: [envs/cartpole.yaml, trainers/ppo_cartpole_zoo.yaml]
 seed: 0
-env:
-  id: CartPole-v1
-  num_envs: 8
-  threads: 1          # CartPole steps in ~100 ns: threads would cost more than they save
 agent:
   name: mlp
   hidden: [64, 64]
   activation: tanh
-trainer:
-  total_steps: 100000
-  n_steps: 32
-  batch_size: 256
-  n_epochs: 20
-  gamma: 0.98
-  gae_lambda: 0.8
-  learning_rate: 0.001
-  lr_schedule: linear
-  clip_range: 0.2
-  clip_schedule: linear
-  ent_coef: 0.0
-  vf_coef: 0.5
-  max_grad_norm: 0.5
-  checkpoint_every: 100

@@ -13,7 +13,14 @@ struct SquaredNorm<'a> {
 impl ModuleVisitor for SquaredNorm<'_> {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
         if let Some(g) = self.grads.get::<D>(param.id) {
-            self.total += g.powf_scalar(2.0).sum().into_scalar::<f32>() as f64;
+            // On the CPU backend reading the values is cheaper than two tensor ops and a sync.
+            let data = g.into_data().convert::<f32>();
+            self.total += data
+                .as_slice::<f32>()
+                .expect("f32")
+                .iter()
+                .map(|&x| (x as f64) * (x as f64))
+                .sum::<f64>();
         }
     }
 }

@@ -6,6 +6,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
+
+// Training allocates many short-lived tensors; mimalloc makes that markedly cheaper than glibc.
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 use hwmrl::config::{self, Experiment, Loaded};
 use hwmrl::progress::ProgressReporter;
 use hwmrl::trainer::{train, TrainOptions};

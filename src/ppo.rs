@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use hwmrl_agents::tensor::{float_tensor, mask_tensor};
+use hwmrl_agents::tensor::{float_tensor, mask_tensor, to_vec};
 use hwmrl_agents::Agent;
 use rand::Rng;
 
@@ -73,15 +73,19 @@ pub fn update<A: Agent>(
                 if n_acted == 0 {
                     continue;
                 }
-                let mask = mask_tensor(&hb.acted, &device);
-                let masked_mean = |x: Tensor<1>| (x * mask.clone()).sum() / n_acted as f32;
+                // Heads that acted on every sample need no mask (the common case).
+                let mask = (n_acted < hb.acted.len()).then(|| mask_tensor(&hb.acted, &device));
+                let masked_mean = |x: Tensor<1>| match &mask {
+                    Some(m) => (x * m.clone()).sum() / n_acted as f32,
+                    None => x.mean(),
+                };
                 let adv = float_tensor(advantages(&hb, cfg.normalize_advantage), &device);
 
                 // Clipped surrogate objective.
                 let log_ratio = out.log_prob - float_tensor(hb.old_log_prob.clone(), &device);
                 let ratio = log_ratio.clone().exp();
                 let pg1 = adv.clone() * ratio.clone();
-                let pg2 = adv * ratio.clone().clamp(1.0 - clip, 1.0 + clip);
+                let pg2 = adv * ratio.clamp(1.0 - clip, 1.0 + clip);
                 let pg_loss = masked_mean(pg1.min_pair(pg2).neg());
 
                 // Value loss, optionally on values clipped around the rollout's.
@@ -94,22 +98,14 @@ pub fn update<A: Agent>(
                     masked_mean((value - float_tensor(hb.ret.clone(), &device)).powf_scalar(2.0));
                 let entropy = masked_mean(out.entropy);
 
-                let kl = masked_mean((ratio.clone() - 1.0) - log_ratio);
-                let clipped = masked_mean((ratio - 1.0).abs().greater_elem(clip).float());
-                let (pg_v, v_v, ent_v, kl_v, cf_v) = (
-                    scalar(&pg_loss),
-                    scalar(&v_loss),
-                    scalar(&entropy),
-                    scalar(&kl),
-                    scalar(&clipped),
-                );
+                let (kl, clipped) = ratio_stats(&to_vec(log_ratio.detach()), &hb.acted, clip);
                 let p = prefix(spec.name, heads.len());
-                add(&format!("train/{p}policy_gradient_loss"), pg_v);
-                add(&format!("train/{p}value_loss"), v_v);
-                add(&format!("train/{p}entropy_loss"), -ent_v);
-                add(&format!("train/{p}approx_kl"), kl_v);
-                add(&format!("train/{p}clip_fraction"), cf_v);
-                approx_kls.push(kl_v);
+                add(&format!("train/{p}policy_gradient_loss"), scalar(&pg_loss));
+                add(&format!("train/{p}value_loss"), scalar(&v_loss));
+                add(&format!("train/{p}entropy_loss"), -scalar(&entropy));
+                add(&format!("train/{p}approx_kl"), kl);
+                add(&format!("train/{p}clip_fraction"), clipped);
+                approx_kls.push(kl);
 
                 loss = loss + pg_loss + v_loss * cfg.vf_coef - entropy * cfg.ent_coef;
             }
@@ -198,6 +194,19 @@ fn prefix(name: &str, heads: usize) -> String {
 
 fn scalar(t: &Tensor<1>) -> f64 {
     t.clone().into_scalar::<f32>() as f64
+}
+
+/// SB3's approx_kl = E[(r − 1) − log r] and the share of ratios outside [1 − clip, 1 + clip],
+/// over the steps where the head acted (computed on the CPU: they need no gradient).
+fn ratio_stats(log_ratio: &[f32], acted: &[bool], clip: f64) -> (f64, f64) {
+    let (mut kl, mut clipped, mut n) = (0.0, 0.0, 0.0);
+    for (&lr, _) in log_ratio.iter().zip(acted).filter(|(_, &a)| a) {
+        let r = (lr as f64).exp();
+        kl += (r - 1.0) - lr as f64;
+        clipped += ((r - 1.0).abs() > clip) as u8 as f64;
+        n += 1.0;
+    }
+    (kl / n, clipped / n)
 }
 
 /// The minibatch's advantages, normalised over the steps where the head acted.

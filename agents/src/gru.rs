@@ -3,9 +3,9 @@
 //! The GRU is stepped by hand (not `burn::nn::Gru`) because the hidden state must be reset
 //! inside a sequence wherever an episode starts, exactly as it was during the rollout.
 
+use crate::activation::{sigmoid, tanh};
 use burn::nn::Linear;
 use burn::prelude::*;
-use burn::tensor::activation::{sigmoid, tanh};
 use hwmrl_envs::{Actions, DType, FieldSpec, ObsBatch, ObsSpace};
 use serde::{Deserialize, Serialize};
 

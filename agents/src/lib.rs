@@ -4,11 +4,15 @@
 //! re-evaluate stored actions with gradients (`evaluate`), and name its auxiliary losses. Agents
 //! are picked by name from YAML through [`AgentConfig`].
 
+pub mod activation;
 pub mod agent;
 pub mod distribution;
+pub mod encoder;
 pub mod gru;
+pub mod hwm;
 pub mod init;
 pub mod mlp;
+pub mod ppo_e2e;
 pub mod registry;
 pub mod spaces;
 pub mod tensor;

@@ -3,7 +3,9 @@
 
 use burn::nn::Linear;
 use burn::prelude::*;
-use burn::tensor::activation::{relu, tanh};
+use burn::tensor::activation::relu;
+
+use crate::activation::tanh;
 use hwmrl_envs::{Actions, ObsBatch};
 use serde::{Deserialize, Serialize};
 

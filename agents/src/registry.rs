@@ -5,7 +5,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::agent::Agent;
 use crate::gru::{GruAgent, GruConfig};
+use crate::hwm::{HwmAgent, HwmConfig};
 use crate::mlp::{MlpAgent, MlpConfig};
+use crate::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use crate::spaces::Spaces;
 
 /// The `agent:` section of a config: `name` picks the agent, the other keys configure it.
@@ -14,6 +16,8 @@ use crate::spaces::Spaces;
 pub enum AgentConfig {
     Mlp(MlpConfig),
     Gru(GruConfig),
+    Hwm(HwmConfig),
+    PpoE2e(PpoE2eConfig),
 }
 
 impl Default for AgentConfig {
@@ -39,13 +43,16 @@ impl AgentConfig {
         match self {
             AgentConfig::Mlp(_) => "mlp",
             AgentConfig::Gru(_) => "gru",
+            AgentConfig::Hwm(_) => "hwm",
+            AgentConfig::PpoE2e(_) => "ppo_e2e",
         }
     }
 
     /// The auxiliary losses the agent computes (each takes a weight from `loss_weights`).
     pub fn aux_loss_names(&self) -> Vec<&'static str> {
         match self {
-            AgentConfig::Mlp(_) | AgentConfig::Gru(_) => Vec::new(),
+            AgentConfig::Mlp(_) | AgentConfig::Gru(_) | AgentConfig::PpoE2e(_) => Vec::new(),
+            AgentConfig::Hwm(c) => c.aux_loss_names(),
         }
     }
 
@@ -65,6 +72,20 @@ impl AgentConfig {
         Ok(match self {
             AgentConfig::Mlp(c) => f.run(MlpAgent::new(c, spaces, device)),
             AgentConfig::Gru(c) => f.run(GruAgent::new(c, spaces, device)),
+            AgentConfig::Hwm(c) => {
+                f.run(
+                    HwmAgent::new(c, spaces, device).map_err(|e| BuildError::Incompatible {
+                        agent: "hwm",
+                        reason: e.to_string(),
+                    })?,
+                )
+            }
+            AgentConfig::PpoE2e(c) => f.run(PpoE2eAgent::new(c, spaces, device).map_err(|e| {
+                BuildError::Incompatible {
+                    agent: "ppo_e2e",
+                    reason: e.to_string(),
+                }
+            })?),
         })
     }
 }

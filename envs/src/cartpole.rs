@@ -132,10 +132,12 @@ impl Env for CartPole {
         assert!(a < 2, "CartPole action must be 0 or 1, got {a}");
         let [x, x_dot, theta, theta_dot] = self.state;
         let force = if a == 1 { FORCE_MAG } else { -FORCE_MAG };
-        let (sin, cos) = theta.sin_cos();
-        let temp = (force + POLE_MASS_LENGTH * theta_dot * theta_dot * sin) / TOTAL_MASS;
+        // Separate sin and cos: `sin_cos` may round differently from numpy's calls.
+        let (sin, cos) = (theta.sin(), theta.cos());
+        // Products grouped as gymnasium writes them (np.square), so rounding matches bit for bit.
+        let temp = (force + POLE_MASS_LENGTH * (theta_dot * theta_dot) * sin) / TOTAL_MASS;
         let theta_acc = (GRAVITY * sin - cos * temp)
-            / (HALF_LENGTH * (4.0 / 3.0 - MASS_POLE * cos * cos / TOTAL_MASS));
+            / (HALF_LENGTH * (4.0 / 3.0 - MASS_POLE * (cos * cos) / TOTAL_MASS));
         let x_acc = temp - POLE_MASS_LENGTH * theta_acc * cos / TOTAL_MASS;
         self.state = [
             x + TAU * x_dot,

@@ -1,0 +1,285 @@
+//! The visual-spatial encoder (eq. 3) shared by `ppo_e2e` and `hwm`: RGB-D as four channels →
+//! CNN backbone → 2-layer MLP, concatenated with an embedding of pose, previous action and goal,
+//! → GRU. The GRU state `h_t` is the latent `z_t` the world models consume.
+
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::{Initializer, Linear, PaddingConfig2d};
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+use hwmrl_envs::{ObsBatch, ObsSpace};
+use serde::{Deserialize, Serialize};
+
+use crate::activation::tanh;
+use crate::gru::GruCell;
+use crate::init::{linear, HIDDEN_GAIN};
+use crate::tensor::field_tensor;
+
+/// Which CNN turns the RGB-D image into features.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Backbone {
+    /// Three strided 3×3 convolutions: cheap enough for 2 CPU cores at 32–64 px.
+    #[default]
+    SmallCnn,
+    /// ResNet-18's stem and first two stages of BasicBlocks (no batch norm: PPO minibatches
+    /// are sequences of one env, whose statistics would leak across time).
+    Resnet18Trunc,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EncoderConfig {
+    pub backbone: Backbone,
+    /// Width of the MLP after the CNN.
+    pub mlp: usize,
+    /// Width of the pose / previous-action / goal embedding.
+    pub embed: usize,
+    /// GRU state size (the latent `z_t`).
+    pub hidden: usize,
+}
+
+impl Default for EncoderConfig {
+    fn default() -> Self {
+        Self {
+            backbone: Backbone::SmallCnn,
+            mlp: 256,
+            embed: 32,
+            hidden: 256,
+        }
+    }
+}
+
+/// Why an observation space does not fit the encoder.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EncoderError {
+    #[error("observation field `{0}` is missing")]
+    Missing(&'static str),
+    #[error("observation field `{0}` has shape {1:?}, expected {2}")]
+    Shape(&'static str, Vec<usize>, &'static str),
+}
+
+/// Indices of the fields the encoder reads, looked up by name.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObsFields {
+    pub rgb: usize,
+    pub depth: usize,
+    pub pose: usize,
+    pub prev_action: usize,
+    pub goal: usize,
+    pub height: usize,
+    pub width: usize,
+}
+
+impl ObsFields {
+    pub fn find(space: &ObsSpace) -> Result<Self, EncoderError> {
+        let idx = |n: &'static str| space.index_of(n).ok_or(EncoderError::Missing(n));
+        let rgb = idx("rgb")?;
+        let shape = space.fields[rgb].shape.clone();
+        if shape.len() != 3 || shape[0] != 3 {
+            return Err(EncoderError::Shape("rgb", shape, "[3, H, W]"));
+        }
+        let depth = idx("depth")?;
+        if space.fields[depth].shape != [1, shape[1], shape[2]] {
+            let s = space.fields[depth].shape.clone();
+            return Err(EncoderError::Shape("depth", s, "[1, H, W] like rgb"));
+        }
+        Ok(Self {
+            rgb,
+            depth,
+            pose: idx("pose")?,
+            prev_action: idx("prev_action")?,
+            goal: idx("goal")?,
+            height: shape[1],
+            width: shape[2],
+        })
+    }
+}
+
+fn conv(c_in: usize, c_out: usize, k: usize, stride: usize, device: &Device) -> Conv2d {
+    Conv2dConfig::new([c_in, c_out], [k, k])
+        .with_stride([stride, stride])
+        .with_padding(PaddingConfig2d::Explicit(k / 2, k / 2, k / 2, k / 2))
+        .with_initializer(Initializer::Orthogonal { gain: HIDDEN_GAIN })
+        .init(device)
+}
+
+/// Output side of a padded `k`-kernel convolution with `stride`.
+fn out_side(side: usize, k: usize, stride: usize) -> usize {
+    (side + 2 * (k / 2) - k) / stride + 1
+}
+
+/// A ResNet BasicBlock: two 3×3 convolutions with a (projected when shapes change) skip.
+#[derive(Module, Debug)]
+pub struct BasicBlock {
+    conv1: Conv2d,
+    conv2: Conv2d,
+    skip: Option<Conv2d>,
+}
+
+impl BasicBlock {
+    fn new(c_in: usize, c_out: usize, stride: usize, device: &Device) -> Self {
+        let skip = (stride != 1 || c_in != c_out).then(|| {
+            Conv2dConfig::new([c_in, c_out], [1, 1])
+                .with_stride([stride, stride])
+                .init(device)
+        });
+        Self {
+            conv1: conv(c_in, c_out, 3, stride, device),
+            conv2: conv(c_out, c_out, 3, 1, device),
+            skip,
+        }
+    }
+
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let y = self.conv2.forward(relu(self.conv1.forward(x.clone())));
+        let s = match &self.skip {
+            Some(c) => c.forward(x),
+            None => x,
+        };
+        relu(y + s)
+    }
+}
+
+/// The CNN: a list of strided convs (small) or a stem conv followed by BasicBlocks (ResNet).
+#[derive(Module, Debug)]
+pub struct Cnn {
+    convs: Vec<Conv2d>,
+    blocks: Vec<BasicBlock>,
+}
+
+impl Cnn {
+    /// The CNN and its flattened output size for `h`×`w` inputs.
+    fn new(backbone: Backbone, h: usize, w: usize, device: &Device) -> (Self, usize) {
+        match backbone {
+            Backbone::SmallCnn => {
+                let chans = [(4, 16), (16, 32), (32, 32)];
+                let convs = chans
+                    .iter()
+                    .map(|&(a, b)| conv(a, b, 3, 2, device))
+                    .collect();
+                let side = |s: usize| (0..3).fold(s, |s, _| out_side(s, 3, 2));
+                let cnn = Self {
+                    convs,
+                    blocks: Vec::new(),
+                };
+                (cnn, 32 * side(h) * side(w))
+            }
+            Backbone::Resnet18Trunc => {
+                // Stem: 7×7/2 conv (the 3×3/2 max-pool is folded into stage 2's stride).
+                let convs = vec![conv(4, 64, 7, 2, device)];
+                let blocks = vec![
+                    BasicBlock::new(64, 64, 1, device),
+                    BasicBlock::new(64, 64, 1, device),
+                    BasicBlock::new(64, 128, 2, device),
+                    BasicBlock::new(128, 128, 1, device),
+                ];
+                let side = |s: usize| out_side(out_side(s, 7, 2), 3, 2);
+                let cnn = Self { convs, blocks };
+                (cnn, 128 * side(h) * side(w))
+            }
+        }
+    }
+
+    fn forward(&self, mut x: Tensor<4>) -> Tensor<2> {
+        for c in &self.convs {
+            x = relu(c.forward(x));
+        }
+        for b in &self.blocks {
+            x = b.forward(x);
+        }
+        x.flatten(1, 3)
+    }
+}
+
+/// Eq. 3: `x_t` = [MLP(CNN(rgb-d)), embed(pose, a_{t-1}, goal)], `h_t` = GRU(x_t, h_{t-1}).
+#[derive(Module, Debug)]
+pub struct Encoder {
+    cnn: Cnn,
+    mlp1: Linear,
+    mlp2: Linear,
+    embed: Linear,
+    pub cell: GruCell,
+    #[module(skip)]
+    fields: ObsFields,
+}
+
+impl Encoder {
+    pub fn new(cfg: &EncoderConfig, obs: &ObsSpace, device: &Device) -> Result<Self, EncoderError> {
+        let fields = ObsFields::find(obs)?;
+        let (cnn, flat) = Cnn::new(cfg.backbone, fields.height, fields.width, device);
+        let d_embed = [fields.pose, fields.prev_action, fields.goal]
+            .iter()
+            .map(|&i| obs.fields[i].len())
+            .sum();
+        Ok(Self {
+            cnn,
+            mlp1: linear(flat, cfg.mlp, HIDDEN_GAIN, device),
+            mlp2: linear(cfg.mlp, cfg.mlp, HIDDEN_GAIN, device),
+            embed: linear(d_embed, cfg.embed, HIDDEN_GAIN, device),
+            cell: GruCell::new(cfg.mlp + cfg.embed, cfg.hidden, device),
+            fields,
+        })
+    }
+
+    pub fn hidden(&self) -> usize {
+        self.cell.size()
+    }
+
+    pub fn fields(&self) -> &ObsFields {
+        &self.fields
+    }
+
+    /// The visual features (MLP output) `[rows, mlp]`; the semantic head reads these.
+    pub fn visual(&self, obs: &ObsBatch, device: &Device) -> Tensor<2> {
+        let f = &self.fields;
+        let rgb = field_tensor(obs, f.rgb, 1.0 / 255.0, device);
+        let depth = field_tensor(obs, f.depth, 1.0 / 65535.0, device);
+        let img = Tensor::cat(vec![rgb, depth], 1).reshape([obs.batch, 4, f.height, f.width]);
+        let x = self.cnn.forward(img);
+        relu(self.mlp2.forward(relu(self.mlp1.forward(x))))
+    }
+
+    /// The GRU input `x_t` given the visual features.
+    pub fn step_input(&self, visual: Tensor<2>, obs: &ObsBatch, device: &Device) -> Tensor<2> {
+        let f = &self.fields;
+        let state = Tensor::cat(
+            [f.pose, f.prev_action, f.goal]
+                .iter()
+                .map(|&i| field_tensor(obs, i, 1.0, device))
+                .collect(),
+            1,
+        );
+        Tensor::cat(vec![visual, tanh(self.embed.forward(state))], 1)
+    }
+}
+
+/// Per-env GRU states on the CPU, `[envs, size]` row-major (`GruMemory`'s layout; its size
+/// field is private to gru.rs, so the encoder keeps its own).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Hidden {
+    pub values: Vec<f32>,
+    pub size: usize,
+}
+
+impl Hidden {
+    pub fn zeros(envs: usize, size: usize) -> Self {
+        Self {
+            values: vec![0.0; envs * size],
+            size,
+        }
+    }
+
+    pub fn reset(&mut self, env: usize) {
+        self.values[env * self.size..(env + 1) * self.size].fill(0.0);
+    }
+
+    /// The rows of the given envs as a `[envs.len(), size]` tensor.
+    pub fn rows(&self, envs: &[usize], device: &Device) -> Tensor<2> {
+        let s = self.size;
+        let rows: Vec<f32> = envs
+            .iter()
+            .flat_map(|&e| self.values[e * s..(e + 1) * s].iter().copied())
+            .collect();
+        Tensor::from_data(TensorData::new(rows, [envs.len(), s]), device)
+    }
+}

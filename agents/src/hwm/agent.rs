@@ -1,0 +1,807 @@
+//! The HWM agent: encoder → {global model + GAT, local model} → safety-aggregated high-level
+//! sub-goal choice → low-level actions, with the composite loss of eq. 9.
+
+use burn::prelude::*;
+use hwmrl_envs::{Actions, Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
+
+use super::config::HwmConfig;
+use super::consistency::consistency_loss;
+use super::directions::{self, NUM_DIRECTIONS};
+use super::global_model::{downsample, GlobalModel};
+use super::graph::{node_feature_len, Sighting, TopoGraph};
+use super::labels::{future_mask, risk_label};
+use super::local_model::{LocalModel, LocalPrediction};
+use super::losses::{accuracy_auc, bce_with_logits, masked_mean};
+use super::memory::{EnvState, HwmMemory};
+use super::policy::{HighHead, LowHead, DIST_SCALE};
+use super::safety::{aggregate, at_directions, AdaptiveWeights};
+use super::trace::TraceStep;
+use crate::activation::sigmoid;
+use crate::agent::{
+    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,
+};
+use crate::distribution::{choose, log_prob_entropy};
+use crate::encoder::{Encoder, EncoderError};
+use crate::spaces::Spaces;
+use crate::tensor::{device_of, field_tensor, int_tensor, to_vec, to_vec2};
+
+/// Logit of a padded or non-candidate node.
+const MASKED: f32 = -1e9;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum HwmError {
+    #[error(transparent)]
+    Encoder(#[from] EncoderError),
+    #[error("field `{0}` is missing (needed by {1})")]
+    Missing(&'static str, &'static str),
+}
+
+/// Where the fields HWM reads sit in the env's spaces, looked up by name once.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    pub alert: Option<usize>,
+    pub semantic: usize,
+    pub reach: usize,
+    pub contact_moving: usize,
+    pub d_obs: usize,
+    pub num_actions: usize,
+    pub d_action: usize,
+    pub d_goal: usize,
+}
+
+impl Layout {
+    fn find(cfg: &HwmConfig, spaces: &Spaces) -> Result<Self, HwmError> {
+        let info =
+            |name: &'static str, needed: bool, by: &'static str| match spaces.info.index_of(name) {
+                Some(i) => Ok(i),
+                None if !needed => Ok(usize::MAX),
+                None => Err(HwmError::Missing(name, by)),
+            };
+        let obs_len = |name: &'static str| {
+            spaces
+                .obs
+                .field(name)
+                .map(|f| f.len())
+                .ok_or(HwmError::Missing(name, "the encoder"))
+        };
+        Ok(Self {
+            alert: spaces.obs.index_of("alert"),
+            semantic: info("semantic", cfg.global_model, "the semantic head")?,
+            reach: info("reach", cfg.local_model, "the feasibility head")?,
+            contact_moving: info("contact_moving", cfg.local_model, "the risk label")?,
+            d_obs: info("d_obs", cfg.local_model, "the risk label")?,
+            num_actions: spaces.num_actions(),
+            d_action: obs_len("prev_action")?,
+            d_goal: obs_len("goal")?,
+        })
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct HwmAgent {
+    encoder: Encoder,
+    global: Option<GlobalModel>,
+    local: Option<LocalModel>,
+    high: Option<HighHead>,
+    low: LowHead,
+    #[module(skip)]
+    cfg: HwmConfig,
+    #[module(skip)]
+    layout: Layout,
+}
+
+/// The high level's outputs for `rows` steps.
+struct HighOut {
+    q_h: Tensor<2>,
+    /// r̂, q̂ at each node's direction (with a local model).
+    risk: Option<Tensor<2>>,
+    feasibility: Option<Tensor<2>>,
+    logits: Tensor<2>,
+    value: Tensor<1>,
+}
+
+/// The padded graphs of `rows` steps as tensors.
+struct GraphBatch {
+    nodes: Tensor<3>,
+    adjacency: Tensor<3>,
+    node_mask: Tensor<2>,
+    candidates: Tensor<2>,
+    direction: Tensor<2, Int>,
+}
+
+fn f32s(batch: &ObsBatch, i: usize) -> Vec<f32> {
+    batch.fields[i].to_f32()
+}
+
+fn tensor2(values: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(values, [rows, cols]), device)
+}
+
+impl HwmAgent {
+    pub fn new(cfg: &HwmConfig, spaces: &Spaces, device: &Device) -> Result<Self, HwmError> {
+        let layout = Layout::find(cfg, spaces)?;
+        let encoder = Encoder::new(&cfg.encoder, &spaces.obs, device)?;
+        let dz = encoder.hidden();
+        let d_node = node_feature_len(dz, cfg.num_categories);
+        let global = cfg.global_model.then(|| {
+            GlobalModel::new(
+                cfg.encoder.mlp,
+                cfg.num_categories,
+                cfg.sem_grid,
+                d_node,
+                cfg.gat_hidden,
+                cfg.gat_out,
+                device,
+            )
+        });
+        let high = cfg
+            .global_model
+            .then(|| HighHead::new(dz, cfg.gat_out, layout.d_goal, cfg.gat_hidden, device));
+        let local = cfg.local_model.then(|| {
+            LocalModel::new(
+                dz + layout.d_action,
+                dz,
+                cfg.local_hidden,
+                cfg.horizon,
+                device,
+            )
+        });
+        let d_low = dz
+            + 3
+            + if cfg.local_model {
+                2 * NUM_DIRECTIONS
+            } else {
+                0
+            };
+        Ok(Self {
+            low: LowHead::new(d_low, cfg.encoder.mlp.min(256), layout.num_actions, device),
+            encoder,
+            global,
+            local,
+            high,
+            cfg: cfg.clone(),
+            layout,
+        })
+    }
+
+    pub fn config(&self) -> &HwmConfig {
+        &self.cfg
+    }
+
+    fn dz(&self) -> usize {
+        self.encoder.hidden()
+    }
+
+    fn d_step(&self) -> usize {
+        self.dz() + self.layout.d_action
+    }
+
+    fn d_node(&self) -> usize {
+        node_feature_len(self.dz(), self.cfg.num_categories)
+    }
+
+    fn extra(&self, name: &str) -> usize {
+        self.extras_space()
+            .index_of(name)
+            .expect("extras field of this agent")
+    }
+
+    fn label(&self, name: &str) -> usize {
+        self.label_space()
+            .index_of(name)
+            .expect("label field of this agent")
+    }
+
+    fn fresh_state(&self) -> EnvState {
+        EnvState {
+            hidden: vec![0.0; self.dz()],
+            window: vec![0.0; self.cfg.history * self.d_step()],
+            predicted: None,
+            graph: self
+                .cfg
+                .global_model
+                .then(|| TopoGraph::new(self.cfg.max_nodes, self.cfg.d_node)),
+            subgoal: 0,
+            since_high: self.cfg.high_period,
+            weights: AdaptiveWeights::new(&self.cfg),
+        }
+    }
+
+    /// The local model over the stored window `[rows, L * d_step]` and the current step.
+    fn predict_local(
+        &self,
+        lm: &LocalModel,
+        window: Tensor<2>,
+        z: Tensor<2>,
+        prev_action: Tensor<2>,
+    ) -> LocalPrediction {
+        let w = self.d_step();
+        let mut steps: Vec<Tensor<2>> = (0..self.cfg.history)
+            .map(|i| window.clone().narrow(1, i * w, w))
+            .collect();
+        steps.push(Tensor::cat(vec![z, prev_action], 1));
+        lm.forward(steps)
+    }
+
+    fn high_forward(
+        &self,
+        state: Tensor<2>,
+        goal: Tensor<2>,
+        g: GraphBatch,
+        local: Option<&LocalPrediction>,
+        alpha: Tensor<1>,
+        beta: Tensor<1>,
+    ) -> Option<HighOut> {
+        let (global, high) = (self.global.as_ref()?, self.high.as_ref()?);
+        let h = global.embed(g.nodes, g.adjacency);
+        let q_h = high.q_values(h.clone(), goal);
+        let risk = local.map(|p| at_directions(p.risk.clone(), g.direction.clone()));
+        let feasibility = local.map(|p| at_directions(p.feasibility.clone(), g.direction.clone()));
+        let score = match (&risk, &feasibility) {
+            (Some(r), Some(f)) if self.cfg.safety_aggregation => {
+                aggregate(q_h.clone(), r.clone(), f.clone(), alpha, beta)
+            }
+            _ => q_h.clone(),
+        };
+        let logits = score + (g.candidates.neg() + 1.0) * MASKED;
+        let value = high.value(state, h, g.node_mask);
+        Some(HighOut {
+            q_h,
+            risk,
+            feasibility,
+            logits,
+            value,
+        })
+    }
+
+    /// The low level's input: state, sub-goal (dist, cos, sin; raw) and detached local outputs.
+    fn low_input(
+        &self,
+        state: Tensor<2>,
+        subgoal: Tensor<2>,
+        local: Option<&LocalPrediction>,
+    ) -> Tensor<2> {
+        let dist = subgoal.clone().narrow(1, 0, 1) / DIST_SCALE;
+        let mut parts = vec![state, dist, subgoal.narrow(1, 1, 2)];
+        if let Some(p) = local {
+            parts.push(sigmoid(p.feasibility.clone().detach()));
+            parts.push(sigmoid(p.risk.clone().detach()));
+        }
+        Tensor::cat(parts, 1)
+    }
+
+    fn graph_batch(&self, extras: &ObsBatch, rows: usize, device: &Device) -> GraphBatch {
+        let n = self.cfg.max_nodes;
+        let get = |name: &str| f32s(extras, self.extra(name));
+        let dir: Vec<usize> = get("node_dir").iter().map(|&d| d as usize).collect();
+        GraphBatch {
+            nodes: tensor2(get("nodes"), rows * n, self.d_node(), device).reshape([
+                rows,
+                n,
+                self.d_node(),
+            ]),
+            adjacency: tensor2(get("adj"), rows * n, n, device).reshape([rows, n, n]),
+            node_mask: tensor2(get("node_mask"), rows, n, device),
+            candidates: tensor2(get("cand_mask"), rows, n, device),
+            direction: int_tensor(&dir, device).reshape([rows, n]),
+        }
+    }
+}
+
+/// Where the sub-goal lies for one env at one step.
+struct Subgoal {
+    node: usize,
+    dist: f32,
+    bearing: f32,
+    switched: bool,
+}
+
+impl Agent for HwmAgent {
+    type Memory = HwmMemory;
+
+    fn heads(&self) -> Vec<HeadSpec> {
+        let low = HeadSpec {
+            name: "low",
+            num_actions: self.layout.num_actions,
+        };
+        match self.global {
+            Some(_) => vec![
+                HeadSpec {
+                    name: "high",
+                    num_actions: self.cfg.max_nodes,
+                },
+                low,
+            ],
+            None => vec![low],
+        }
+    }
+
+    fn recurrent(&self) -> bool {
+        true
+    }
+
+    fn aux_loss_names(&self) -> Vec<&'static str> {
+        self.cfg.aux_loss_names()
+    }
+
+    fn extras_space(&self) -> ObsSpace {
+        let f = |name: &str, len: usize| FieldSpec::new(name, &[len], DType::F32);
+        let (dz, n) = (self.dz(), self.cfg.max_nodes);
+        let mut fields = vec![
+            f("h0", dz),
+            f("z", dz),
+            f("window", self.cfg.history * self.d_step()),
+            f("subgoal", 3),
+            f("sub_dir", 1),
+            f("alpha", 1),
+            f("beta", 1),
+        ];
+        if self.cfg.global_model {
+            fields.extend([
+                f("nodes", n * self.d_node()),
+                f("adj", n * n),
+                f("node_mask", n),
+                f("cand_mask", n),
+                f("node_dir", n),
+            ]);
+        }
+        ObsSpace::new(fields)
+    }
+
+    fn label_space(&self) -> ObsSpace {
+        let f = |name: &str, len: usize| FieldSpec::new(name, &[len], DType::F32);
+        if !self.cfg.local_model {
+            return ObsSpace::default();
+        }
+        let k = self.cfg.horizon;
+        ObsSpace::new(vec![
+            f("risk", 1),
+            f("risk_mask", 1),
+            f("latent_target", k * self.dz()),
+            f("latent_mask", k),
+        ])
+    }
+
+    fn new_memory(&self, num_envs: usize) -> HwmMemory {
+        HwmMemory::new(self.fresh_state(), num_envs)
+    }
+
+    fn act(&self, obs: &ObsBatch, starts: &[bool], memory: &mut HwmMemory, mode: ActMode) -> Act {
+        let device = device_of(self);
+        let (rows, dz, ds, n) = (obs.batch, self.dz(), self.d_step(), self.cfg.max_nodes);
+        for (env, _) in starts.iter().enumerate().filter(|(_, &s)| s) {
+            memory.reset(env);
+        }
+        let mut rng = match mode {
+            ActMode::Sample(rng) => Some(rng),
+            ActMode::Greedy => None,
+        };
+        let fields = self.encoder.fields().clone();
+        let mut extras = ObsBatch::zeros(&self.extras_space(), rows);
+        let mut put = |name: &str, values: Vec<f32>| {
+            extras.fields[self.extra(name)] = Buffer::F32(values);
+        };
+        let h0: Vec<f32> = memory.envs.iter().flat_map(|s| s.hidden.clone()).collect();
+        let window: Vec<f32> = memory.envs.iter().flat_map(|s| s.window.clone()).collect();
+        put("h0", h0.clone());
+        put("window", window.clone());
+
+        let visual = self.encoder.visual(obs, &device);
+        let x = self.encoder.step_input(visual.clone(), obs, &device);
+        let h = self.encoder.cell.forward(x, tensor2(h0, rows, dz, &device));
+        let z = to_vec2(h.clone());
+        put("z", z.clone());
+        let prev_action = field_tensor(obs, fields.prev_action, 1.0, &device);
+        let prev_v = to_vec2(prev_action.clone());
+        let local = self.local.as_ref().map(|lm| {
+            self.predict_local(
+                lm,
+                tensor2(window, rows, self.cfg.history * ds, &device),
+                h.clone(),
+                prev_action,
+            )
+        });
+        let risk_dirs = local.as_ref().map(|p| to_vec2(sigmoid(p.risk.clone())));
+        let feas_dirs = local
+            .as_ref()
+            .map(|p| to_vec2(sigmoid(p.feasibility.clone())));
+        let latents = local.as_ref().map(|p| to_vec2(p.latents.clone()));
+        let k_dz = self.cfg.horizon * dz;
+        for (e, st) in memory.envs.iter_mut().enumerate() {
+            let ze = &z[e * dz..(e + 1) * dz];
+            st.hidden = ze.to_vec();
+            if let Some(lat) = &latents {
+                if let Some(pred) = &st.predicted {
+                    let err = pred
+                        .iter()
+                        .zip(ze)
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum::<f32>()
+                        / dz as f32;
+                    st.weights.update(err, &self.cfg);
+                }
+                st.predicted = Some(lat[e * k_dz..e * k_dz + dz].to_vec());
+            }
+            st.window.drain(..ds);
+            st.window.extend_from_slice(ze);
+            st.window.extend_from_slice(
+                &prev_v[e * self.layout.d_action..(e + 1) * self.layout.d_action],
+            );
+        }
+        let alpha: Vec<f32> = memory.envs.iter().map(|s| s.weights.alpha).collect();
+        let beta: Vec<f32> = memory.envs.iter().map(|s| s.weights.beta).collect();
+        put("alpha", alpha.clone());
+        put("beta", beta.clone());
+
+        let pose = f32s(obs, fields.pose);
+        let goal = f32s(obs, fields.goal);
+        let dg = self.layout.d_goal;
+        let alert = self.layout.alert.map(|i| f32s(obs, i));
+        let dir_at = |v: &Option<Vec<f32>>, e: usize, d: usize| {
+            v.as_ref().map_or(0.0, |v| v[e * NUM_DIRECTIONS + d])
+        };
+
+        let mut heads = Vec::new();
+        let mut trace: Vec<TraceStep> = Vec::new();
+        let mut subgoals: Vec<Subgoal> = Vec::with_capacity(rows);
+        if let (Some(global), Some(_)) = (&self.global, &self.high) {
+            let c = self.cfg.num_categories;
+            let conf = to_vec2(global.confidence(global.semantic_logits(visual)));
+            let mut padded = Vec::with_capacity(rows);
+            for (e, st) in memory.envs.iter_mut().enumerate() {
+                let (pos, heading) = ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
+                let (gd, gb) = (goal[e * dg], goal[e * dg + 2].atan2(goal[e * dg + 1]));
+                let g = [
+                    pos[0] + gd * (heading + gb).cos(),
+                    pos[1] + gd * (heading + gb).sin(),
+                ];
+                let graph = st.graph.as_mut().expect("global model keeps a graph");
+                graph.update(&Sighting {
+                    pos,
+                    heading,
+                    goal: g,
+                    embedding: &z[e * dz..(e + 1) * dz],
+                    semantic: &conf[e * c..(e + 1) * c],
+                    risk: dir_at(&risk_dirs, e, 0),
+                    feasibility: feas_dirs
+                        .as_ref()
+                        .map(|f| &f[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS]),
+                    key: alert.as_ref().is_some_and(|a| a[e] > 0.5),
+                });
+                padded.push(graph.padded(pos, heading, dz, c));
+            }
+            let cat = |f: fn(&super::graph::Padded) -> &Vec<f32>| {
+                padded
+                    .iter()
+                    .flat_map(|p| f(p).clone())
+                    .collect::<Vec<f32>>()
+            };
+            put("nodes", cat(|p| &p.features));
+            put("adj", cat(|p| &p.adjacency));
+            put("node_mask", cat(|p| &p.node_mask));
+            put("cand_mask", cat(|p| &p.candidate_mask));
+            put("node_dir", cat(|p| &p.direction));
+            drop(put);
+            let g = self.graph_batch(&extras, rows, &device);
+            let out = self
+                .high_forward(
+                    h.clone(),
+                    field_tensor(obs, fields.goal, 1.0, &device),
+                    g,
+                    local.as_ref(),
+                    crate::tensor::float_tensor(alpha.clone(), &device),
+                    crate::tensor::float_tensor(beta.clone(), &device),
+                )
+                .expect("global model and high head");
+            let logits = to_vec2(out.logits.clone());
+            let (pick, _) = choose(&logits, n, rng.as_deref_mut());
+            let q_h = to_vec2(out.q_h);
+            let node_risk = out.risk.map(to_vec2);
+            let node_feas = out.feasibility.map(to_vec2);
+            let mut act = HeadAct::default();
+            for (e, st) in memory.envs.iter_mut().enumerate() {
+                let graph = st.graph.as_ref().expect("global model keeps a graph");
+                let (pos, heading) = ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
+                let (d, b) = graph.relative(st.subgoal.min(graph.nodes.len() - 1), pos, heading);
+                let blocked = dir_at(&feas_dirs, e, directions::nearest(b))
+                    < self.cfg.blocked_below
+                    && feas_dirs.is_some();
+                let need = st.since_high >= self.cfg.high_period
+                    || !graph.is_candidate(st.subgoal)
+                    || d < self.cfg.reach_radius
+                    || blocked;
+                let old = st.subgoal;
+                if need {
+                    st.subgoal = pick[e];
+                    st.since_high = 0;
+                }
+                st.since_high += 1;
+                let row = &logits[e * n..(e + 1) * n];
+                let max = row.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+                let log_z = max + row.iter().map(|&l| (l - max).exp()).sum::<f32>().ln();
+                let (dist, bearing) = graph.relative(st.subgoal, pos, heading);
+                act.action.push(st.subgoal);
+                act.log_prob.push(row[st.subgoal] - log_z);
+                act.acted.push(need);
+                subgoals.push(Subgoal {
+                    node: st.subgoal,
+                    dist,
+                    bearing,
+                    switched: need && old != st.subgoal,
+                });
+                let slice = |v: &Option<Vec<f32>>| {
+                    v.as_ref()
+                        .map_or(Vec::new(), |v| v[e * n..(e + 1) * n].to_vec())
+                };
+                trace.push(TraceStep {
+                    q_h: q_h[e * n..(e + 1) * n].to_vec(),
+                    risk: slice(&node_risk),
+                    feasibility: slice(&node_feas),
+                    score: row.to_vec(),
+                    ..TraceStep::default()
+                });
+            }
+            act.value = to_vec(out.value);
+            heads.push(act);
+        } else {
+            drop(put);
+            for e in 0..rows {
+                let (d, c, s) = (goal[e * dg], goal[e * dg + 1], goal[e * dg + 2]);
+                subgoals.push(Subgoal {
+                    node: 0,
+                    dist: d,
+                    bearing: s.atan2(c),
+                    switched: false,
+                });
+                trace.push(TraceStep::default());
+            }
+        }
+
+        let sub: Vec<f32> = subgoals
+            .iter()
+            .flat_map(|s| [s.dist, s.bearing.cos(), s.bearing.sin()])
+            .collect();
+        let sub_dir: Vec<f32> = subgoals
+            .iter()
+            .map(|s| directions::nearest(s.bearing) as f32)
+            .collect();
+        extras.fields[self.extra("subgoal")] = Buffer::F32(sub.clone());
+        extras.fields[self.extra("sub_dir")] = Buffer::F32(sub_dir.clone());
+        let low_in = self.low_input(h, tensor2(sub, rows, 3, &device), local.as_ref());
+        let (logits, value) = self.low.forward(low_in);
+        let (action, log_prob) = choose(
+            &to_vec2(logits),
+            self.layout.num_actions,
+            rng.as_deref_mut(),
+        );
+        heads.push(HeadAct {
+            acted: vec![true; rows],
+            action: action.clone(),
+            log_prob,
+            value: to_vec(value),
+        });
+
+        let at_sub = |v: &Option<Vec<f32>>| -> Vec<f32> {
+            (0..rows)
+                .map(|e| dir_at(v, e, sub_dir[e] as usize))
+                .collect()
+        };
+        let (risk_pred, feas_pred) = (at_sub(&risk_dirs), at_sub(&feas_dirs));
+        for (e, t) in trace.iter_mut().enumerate() {
+            let s = &subgoals[e];
+            t.env = e;
+            t.subgoal = s.node;
+            t.subgoal_dist = s.dist;
+            t.subgoal_bearing = s.bearing;
+            t.switched = s.switched;
+            t.alpha = alpha[e];
+            t.beta = beta[e];
+            let dirs = |v: &Option<Vec<f32>>| {
+                v.as_ref().map_or(Vec::new(), |v| {
+                    v[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS].to_vec()
+                })
+            };
+            t.risk_dirs = dirs(&risk_dirs);
+            t.feasibility_dirs = dirs(&feas_dirs);
+        }
+        memory.trace = trace;
+        let switch: Vec<f32> = subgoals.iter().map(|s| (s.switched as u8) as f32).collect();
+        Act {
+            env_actions: Actions::Discrete(action),
+            heads,
+            extras,
+            diagnostics: vec![
+                ("alpha".into(), alpha),
+                ("beta".into(), beta),
+                ("risk_pred".into(), risk_pred),
+                ("feasibility_pred".into(), feas_pred),
+                ("subgoal_switch".into(), switch),
+            ],
+        }
+    }
+
+    fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &HwmMemory) -> Vec<Vec<f32>> {
+        let mut m = memory.select(envs);
+        let starts = vec![false; envs.len()];
+        let act = self.act(&obs.select_rows(envs), &starts, &mut m, ActMode::Greedy);
+        act.heads.into_iter().map(|h| h.value).collect()
+    }
+
+    fn build_labels(&self, r: &RolloutView) -> Vec<ObsBatch> {
+        let space = self.label_space();
+        let mut out: Vec<ObsBatch> = (0..r.steps)
+            .map(|_| ObsBatch::zeros(&space, r.envs))
+            .collect();
+        if !self.cfg.local_model {
+            return out;
+        }
+        let (k, dz) = (self.cfg.horizon, self.dz());
+        let (ri, rm, lt, lm) = (
+            self.label("risk"),
+            self.label("risk_mask"),
+            self.label("latent_target"),
+            self.label("latent_mask"),
+        );
+        let zi = self.extra("z");
+        let contact: Vec<Vec<f32>> = r
+            .info
+            .iter()
+            .map(|b| f32s(b, self.layout.contact_moving))
+            .collect();
+        let d_obs: Vec<Vec<f32>> = r.info.iter().map(|b| f32s(b, self.layout.d_obs)).collect();
+        let zs: Vec<Vec<f32>> = r.extras.iter().map(|b| f32s(b, zi)).collect();
+        for t in 0..r.steps {
+            let mut risk = vec![0.0; r.envs];
+            let mut risk_mask = vec![0.0; r.envs];
+            let mut target = vec![0.0; r.envs * k * dz];
+            let mut tmask = vec![0.0; r.envs * k];
+            for e in 0..r.envs {
+                let starts: Vec<bool> = r.episode_start.iter().map(|s| s[e]).collect();
+                let danger: Vec<bool> = (0..r.steps)
+                    .map(|j| contact[j][e] > 0.5 || d_obs[j][e] < self.cfg.tau_d)
+                    .collect();
+                if let Some(y) = risk_label(&danger, &starts, t, k) {
+                    risk[e] = y as u8 as f32;
+                    risk_mask[e] = 1.0;
+                }
+                for (i, ok) in future_mask(&starts, t, k).into_iter().enumerate() {
+                    if ok {
+                        let src = &zs[t + i + 1][e * dz..(e + 1) * dz];
+                        target[(e * k + i) * dz..(e * k + i + 1) * dz].copy_from_slice(src);
+                        tmask[e * k + i] = 1.0;
+                    }
+                }
+            }
+            let b = &mut out[t];
+            b.fields[ri] = Buffer::F32(risk);
+            b.fields[rm] = Buffer::F32(risk_mask);
+            b.fields[lt] = Buffer::F32(target);
+            b.fields[lm] = Buffer::F32(tmask);
+        }
+        out
+    }
+
+    fn evaluate(&self, batch: &TrainBatch) -> Evaluation {
+        let device = device_of(self);
+        let (rows, dz) = (batch.len(), self.dz());
+        let fields = self.encoder.fields().clone();
+        let ex = |name: &str, cols: usize| {
+            field_tensor(&batch.extras, self.extra(name), 1.0, &device).reshape([rows, cols])
+        };
+        let visual = self.encoder.visual(&batch.obs, &device);
+        let x = self.encoder.step_input(visual.clone(), &batch.obs, &device);
+        let h0 = ex("h0", dz).narrow(0, 0, batch.batch);
+        let h = self
+            .encoder
+            .cell
+            .sequence(x, h0, &batch.episode_start, batch.seq_len, batch.batch);
+        let sub_dir: Vec<usize> = f32s(&batch.extras, self.extra("sub_dir"))
+            .iter()
+            .map(|&d| d as usize)
+            .collect();
+        let subgoal = ex("subgoal", 3);
+        let mut aux: Vec<(&'static str, Tensor<1>)> = Vec::new();
+        let mut metrics = Vec::new();
+        let mut heads = Vec::new();
+
+        if let (Some(global), Some(_)) = (&self.global, &self.high) {
+            let (c, grid) = (self.cfg.num_categories, self.cfg.sem_grid);
+            let sem = batch.info.fields[self.layout.semantic].to_f32();
+            let (hh, ww) = (fields.height, fields.width);
+            let classes: Vec<usize> = sem
+                .chunks(hh * ww)
+                .flat_map(|m| {
+                    let m: Vec<u8> = m.iter().map(|&v| v as u8).collect();
+                    downsample(&m, hh, ww, grid, c)
+                })
+                .collect();
+            aux.push((
+                "sem",
+                global.semantic_loss(global.semantic_logits(visual), &classes),
+            ));
+        }
+        let local = self.local.as_ref().map(|lm| {
+            let prev_action = field_tensor(&batch.obs, fields.prev_action, 1.0, &device);
+            self.predict_local(
+                lm,
+                ex("window", self.cfg.history * self.d_step()),
+                h.clone(),
+                prev_action,
+            )
+        });
+        if let Some(p) = &local {
+            let reach = field_tensor(&batch.info, self.layout.reach, 1.0, &device);
+            aux.push((
+                "reach",
+                bce_with_logits(p.feasibility.clone(), reach).mean(),
+            ));
+            let idx = int_tensor(&sub_dir, &device).unsqueeze_dim::<2>(1);
+            let risk_logit = p.risk.clone().gather(1, idx).squeeze_dim::<1>(1);
+            let lab = |name: &str, cols: usize| {
+                field_tensor(&batch.labels, self.label(name), 1.0, &device).reshape([rows, cols])
+            };
+            let (y, m) = (
+                lab("risk", 1).squeeze_dim::<1>(1),
+                lab("risk_mask", 1).squeeze_dim::<1>(1),
+            );
+            let (pv, yv, mv) = (
+                to_vec(sigmoid(risk_logit.clone().detach())),
+                to_vec(y.clone()),
+                to_vec(m.clone()),
+            );
+            aux.push(("risk", masked_mean(bce_with_logits(risk_logit, y), m)));
+            let (acc, auc) = accuracy_auc(&pv, &yv, &mv);
+            metrics.push(("risk_acc", acc));
+            metrics.push(("risk_auc", auc));
+            let k = self.cfg.horizon;
+            let pred = p.latents.clone().reshape([rows, k, dz]);
+            let target = lab("latent_target", k * dz).reshape([rows, k, dz]);
+            let se = (pred - target)
+                .powi_scalar(2)
+                .mean_dim(2)
+                .squeeze_dim::<2>(2);
+            aux.push(("latent", masked_mean(se, lab("latent_mask", k))));
+        }
+        if self.global.is_some() {
+            let g = self.graph_batch(&batch.extras, rows, &device);
+            let out = self
+                .high_forward(
+                    h.clone(),
+                    field_tensor(&batch.obs, fields.goal, 1.0, &device),
+                    g,
+                    local.as_ref(),
+                    ex("alpha", 1).squeeze_dim::<1>(1),
+                    ex("beta", 1).squeeze_dim::<1>(1),
+                )
+                .expect("global model and high head");
+            let (log_prob, entropy) = log_prob_entropy(out.logits, &batch.actions[0]);
+            heads.push(HeadEval {
+                log_prob,
+                entropy,
+                value: out.value,
+            });
+        }
+        let (logits, value) = self.low.forward(self.low_input(h, subgoal, local.as_ref()));
+        let sub = f32s(&batch.extras, self.extra("subgoal"));
+        let bearing: Vec<f32> = sub.chunks(3).map(|s| s[2].atan2(s[1])).collect();
+        let valid: Vec<bool> = sub
+            .chunks(3)
+            .map(|s| s[0] > self.cfg.reach_radius)
+            .collect();
+        aux.push(("cons", consistency_loss(logits.clone(), &bearing, &valid)));
+        let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[heads.len()]);
+        heads.push(HeadEval {
+            log_prob,
+            entropy,
+            value,
+        });
+        // The order of `aux_loss_names`.
+        let order = self.aux_loss_names();
+        aux.sort_by_key(|(name, _)| order.iter().position(|n| n == name));
+        Evaluation {
+            heads,
+            aux_losses: aux,
+            aux_metrics: metrics,
+        }
+    }
+}

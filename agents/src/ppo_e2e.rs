@@ -1,0 +1,167 @@
+//! The end-to-end PPO baseline: the visual-spatial encoder with a flat actor-critic head and no
+//! world models.
+
+use burn::nn::Linear;
+use burn::prelude::*;
+use hwmrl_envs::{Actions, Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{
+    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, TrainBatch,
+};
+use crate::distribution::{choose, log_prob_entropy};
+use crate::encoder::{Encoder, EncoderConfig, EncoderError, Hidden};
+use crate::init::{linear, POLICY_GAIN, VALUE_GAIN};
+use crate::spaces::Spaces;
+use crate::tensor::{device_of, field_tensor, to_vec, to_vec2};
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoE2eConfig {
+    pub encoder: EncoderConfig,
+}
+
+#[derive(Module, Debug)]
+pub struct PpoE2eAgent {
+    encoder: Encoder,
+    policy: Linear,
+    value: Linear,
+    #[module(skip)]
+    num_actions: usize,
+}
+
+/// The encoder's GRU state of every env.
+pub struct E2eMemory(pub Hidden);
+
+impl Memory for E2eMemory {
+    fn reset(&mut self, env: usize) {
+        self.0.reset(env);
+    }
+    fn snapshot(&self) -> serde_json::Value {
+        serde_json::json!(self.0.values)
+    }
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), String> {
+        let v: Vec<f32> = serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
+        if v.len() != self.0.values.len() {
+            return Err(format!(
+                "{} values, expected {}",
+                v.len(),
+                self.0.values.len()
+            ));
+        }
+        self.0.values = v;
+        Ok(())
+    }
+}
+
+impl PpoE2eAgent {
+    pub fn new(cfg: &PpoE2eConfig, spaces: &Spaces, device: &Device) -> Result<Self, EncoderError> {
+        let encoder = Encoder::new(&cfg.encoder, &spaces.obs, device)?;
+        let (d, n) = (encoder.hidden(), spaces.num_actions());
+        Ok(Self {
+            encoder,
+            policy: linear(d, n, POLICY_GAIN, device),
+            value: linear(d, 1, VALUE_GAIN, device),
+            num_actions: n,
+        })
+    }
+
+    fn step(&self, obs: &ObsBatch, h: Tensor<2>) -> Tensor<2> {
+        let device = device_of(self);
+        let v = self.encoder.visual(obs, &device);
+        let x = self.encoder.step_input(v, obs, &device);
+        self.encoder.cell.forward(x, h)
+    }
+
+    fn heads_of(&self, h: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
+        (
+            self.policy.forward(h.clone()),
+            self.value.forward(h).squeeze_dim::<1>(1),
+        )
+    }
+}
+
+impl Agent for PpoE2eAgent {
+    type Memory = E2eMemory;
+
+    fn heads(&self) -> Vec<HeadSpec> {
+        vec![HeadSpec {
+            name: "policy",
+            num_actions: self.num_actions,
+        }]
+    }
+
+    fn recurrent(&self) -> bool {
+        true
+    }
+
+    fn extras_space(&self) -> ObsSpace {
+        ObsSpace::new(vec![FieldSpec::new(
+            "h0",
+            &[self.encoder.hidden()],
+            DType::F32,
+        )])
+    }
+
+    fn new_memory(&self, num_envs: usize) -> E2eMemory {
+        E2eMemory(Hidden::zeros(num_envs, self.encoder.hidden()))
+    }
+
+    fn act(&self, obs: &ObsBatch, starts: &[bool], memory: &mut E2eMemory, mode: ActMode) -> Act {
+        for (env, _) in starts.iter().enumerate().filter(|(_, &s)| s) {
+            memory.reset(env);
+        }
+        let mut extras = ObsBatch::zeros(&self.extras_space(), obs.batch);
+        extras.fields[0] = Buffer::F32(memory.0.values.clone());
+        let all: Vec<usize> = (0..obs.batch).collect();
+        let h = self.step(obs, memory.0.rows(&all, &device_of(self)));
+        let (logits, value) = self.heads_of(h.clone());
+        memory.0.values = to_vec2(h);
+        let rng = match mode {
+            ActMode::Sample(rng) => Some(rng),
+            ActMode::Greedy => None,
+        };
+        let (action, log_prob) = choose(&to_vec2(logits), self.num_actions, rng);
+        Act {
+            env_actions: Actions::Discrete(action.clone()),
+            heads: vec![HeadAct {
+                acted: vec![true; action.len()],
+                action,
+                log_prob,
+                value: to_vec(value),
+            }],
+            extras,
+            diagnostics: Vec::new(),
+        }
+    }
+
+    fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &E2eMemory) -> Vec<Vec<f32>> {
+        let h = self.step(
+            &obs.select_rows(envs),
+            memory.0.rows(envs, &device_of(self)),
+        );
+        vec![to_vec(self.heads_of(h).1)]
+    }
+
+    fn evaluate(&self, batch: &TrainBatch) -> Evaluation {
+        let device = device_of(self);
+        let h0 = field_tensor(&batch.extras, 0, 1.0, &device).narrow(0, 0, batch.batch);
+        let v = self.encoder.visual(&batch.obs, &device);
+        let x = self.encoder.step_input(v, &batch.obs, &device);
+        let h = self
+            .encoder
+            .cell
+            .sequence(x, h0, &batch.episode_start, batch.seq_len, batch.batch);
+        let (logits, value) = self.heads_of(h);
+        let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[0]);
+        Evaluation {
+            heads: vec![HeadEval {
+                log_prob,
+                entropy,
+                value,
+            }],
+            aux_losses: Vec::new(),
+            aux_metrics: Vec::new(),
+        }
+    }
+}
