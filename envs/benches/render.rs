@@ -1,1 +1,72 @@
-fn main() {}
+//! Render fps at 128² and 64² and full env steps at 128², on the dense preset.
+
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use hwmrl_envs::nav::render::Frame;
+use hwmrl_envs::nav::{NavConfig, NavEnv, ObstacleConfig, ObstaclePreset};
+use hwmrl_envs::{Action, Env, ObsBatch};
+use rand::SeedableRng;
+
+fn dense(resolution: usize) -> NavConfig {
+    NavConfig {
+        resolution,
+        obstacles: ObstacleConfig::preset(ObstaclePreset::Dense),
+        ..Default::default()
+    }
+}
+
+fn render(c: &mut Criterion) {
+    let mut g = c.benchmark_group("render");
+    g.throughput(Throughput::Elements(1));
+    for n in [128, 64] {
+        let mut env = NavEnv::new(&dense(n)).unwrap();
+        let mut obs = ObsBatch::zeros(env.observation_space(), 1);
+        env.try_reset(Some(1), &mut obs.row_mut(0)).unwrap();
+        let (mut rgb, mut depth, mut sem) =
+            (vec![0u8; 3 * n * n], vec![0u16; n * n], vec![0u8; n * n]);
+        let mut turn = 0.0f32;
+        g.bench_function(format!("rgbd_semantic_{n}"), |b| {
+            b.iter(|| {
+                turn += 0.17;
+                env.render_frame(
+                    turn,
+                    Frame {
+                        rgb: Some(&mut rgb),
+                        depth: Some(&mut depth),
+                        semantic: Some(&mut sem),
+                    },
+                );
+            })
+        });
+    }
+    g.finish();
+}
+
+fn step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("env");
+    g.throughput(Throughput::Elements(1));
+    let mut env = NavEnv::new(&dense(128)).unwrap();
+    let mut obs = ObsBatch::zeros(env.observation_space(), 1);
+    let mut info = ObsBatch::zeros(env.info_space(), 1);
+    env.try_reset(Some(1), &mut obs.row_mut(0)).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    g.bench_function("step_128_dense", |b| {
+        b.iter_batched(
+            || hwmrl_envs::nav::bench::random_action(&mut rng),
+            |a| {
+                let s = env.step(
+                    Action::Discrete(a),
+                    &mut obs.row_mut(0),
+                    &mut info.row_mut(0),
+                );
+                if s.done() {
+                    env.reset(None, &mut obs.row_mut(0));
+                }
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(benches, render, step);
+criterion_main!(benches);

@@ -17,11 +17,14 @@
 
 pub mod cartpole;
 mod env;
+pub mod nav;
 mod seeding;
 mod space;
 mod vec_env;
 
 pub use env::{Action, Env, Metric, Step};
 pub use seeding::{env_seed, splitmix64};
-pub use space::{ActionSpace, Buffer, DType, FieldMut, FieldSpec, ObsBatch, ObsMut, ObsSpace};
-pub use vec_env::{Actions, EpisodeRecord, VecEnv};
+pub use space::{
+    gather_rows, ActionSpace, Buffer, DType, FieldMut, FieldSpec, ObsBatch, ObsMut, ObsSpace,
+};
+pub use vec_env::{Actions, EpisodeRecord, VecEnv, VecEnvSnapshot};

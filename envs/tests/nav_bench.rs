@@ -31,3 +31,22 @@ fn print_bench_reports() {
         );
     }
 }
+
+/// 1 vs 2 VecEnv threads, alternated so background load hits both alike.
+#[test]
+#[ignore]
+fn print_thread_scaling() {
+    let cfg = NavConfig {
+        obstacles: ObstacleConfig::preset(ObstaclePreset::Dense),
+        ..Default::default()
+    };
+    for _ in 0..3 {
+        for threads in [1, 2] {
+            let r = bench_env(&cfg, threads, 2.0).unwrap();
+            println!(
+                "threads={threads} envs={}: {:.0} steps/s",
+                r.num_envs, r.steps_per_s
+            );
+        }
+    }
+}

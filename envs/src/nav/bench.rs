@@ -1,0 +1,135 @@
+//! Throughput measurement: render-only frames per second on one core, and full env steps per
+//! second through a `VecEnv`. Rates are medians over short windows.
+
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use super::config::NavConfig;
+use super::error::NavError;
+use super::render::Frame;
+use super::NavEnv;
+use crate::{Actions, Env, ObsBatch, VecEnv};
+
+#[derive(Serialize, Clone, Debug, PartialEq)]
+pub struct BenchReport {
+    pub preset: String,
+    pub family: String,
+    pub resolution: usize,
+    pub threads: usize,
+    pub num_envs: usize,
+    /// RGB + depth + semantic renders per second, one core (median over windows).
+    pub frames_per_s: f64,
+    /// Env steps per second (physics, obstacles, render, labels) through the VecEnv.
+    pub steps_per_s: f64,
+    pub frames_per_s_windows: Vec<f64>,
+    pub steps_per_s_windows: Vec<f64>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return 0.0;
+    }
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
+/// Repeat `work` (returning units done) in windows of `window` s for `total` s.
+fn windows(total: f64, window: f64, mut work: impl FnMut() -> usize) -> Vec<f64> {
+    let start = Instant::now();
+    let mut rates = Vec::new();
+    while start.elapsed().as_secs_f64() < total || rates.len() < 3 {
+        let t0 = Instant::now();
+        let mut n = 0;
+        while t0.elapsed().as_secs_f64() < window {
+            n += work();
+        }
+        rates.push(n as f64 / t0.elapsed().as_secs_f64());
+    }
+    rates
+}
+
+/// Random actions for benchmarking: mostly forward, some turns, rare STOP.
+pub fn random_action(rng: &mut impl Rng) -> usize {
+    match rng.random_range(0..100) {
+        0 => 0,
+        1..=60 => 1,
+        61..=80 => 2,
+        _ => 3,
+    }
+}
+
+/// Measure render and step throughput for `seconds` in total (30 % render, 70 % steps).
+pub fn bench_env(cfg: &NavConfig, threads: usize, seconds: f64) -> Result<BenchReport, NavError> {
+    let threads = threads.max(1);
+    let n = cfg.resolution;
+    let mut env = NavEnv::new(cfg)?;
+    let mut obs = ObsBatch::zeros(env.observation_space(), 1);
+    env.try_reset(Some(1), &mut obs.row_mut(0))?;
+    let (mut rgb, mut depth, mut sem) = (vec![0u8; 3 * n * n], vec![0u16; n * n], vec![0u8; n * n]);
+    let mut turn = 0.0f32;
+    let frames = windows(seconds * 0.3, 0.1, || {
+        turn += 0.17;
+        env.render_frame(
+            turn,
+            Frame {
+                rgb: Some(&mut rgb),
+                depth: Some(&mut depth),
+                semantic: Some(&mut sem),
+            },
+        );
+        1
+    });
+
+    let num_envs = (2 * threads).max(8);
+    let envs = (0..num_envs)
+        .map(|_| NavEnv::new(cfg).map(|e| Box::new(e) as Box<dyn Env>))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut venv = VecEnv::new(envs, threads);
+    venv.reset(7);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let steps = windows(seconds * 0.7, 0.25, || {
+        let a = Actions::Discrete((0..num_envs).map(|_| random_action(&mut rng)).collect());
+        venv.step(&a);
+        num_envs
+    });
+    Ok(BenchReport {
+        preset: format!("{:?}", cfg.obstacles.preset).to_lowercase(),
+        family: format!("{:?}", cfg.family).to_lowercase(),
+        resolution: n,
+        threads,
+        num_envs,
+        frames_per_s: median(frames.clone()),
+        steps_per_s: median(steps.clone()),
+        frames_per_s_windows: frames,
+        steps_per_s_windows: steps,
+    })
+}
+
+impl NavEnv {
+    /// Render the current view with the heading turned by `turn` radians (benchmarks, tools).
+    pub fn render_frame(&mut self, turn: f32, frame: Frame) {
+        let Some(ep) = self.ep.as_ref() else { return };
+        let peds: Vec<_> = ep
+            .pedestrians
+            .iter()
+            .map(|p| super::render::PedView {
+                pos: p.disc.pos,
+                radius: p.disc.radius,
+                height: p.disc.height,
+                shirt: p.shirt,
+            })
+            .collect();
+        let (pos, heading) = (ep.pos, ep.heading + turn);
+        if let Some(w) = self.world.as_mut() {
+            w.renderer.render(pos, heading, &peds, frame);
+        }
+    }
+}

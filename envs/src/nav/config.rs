@@ -1,0 +1,405 @@
+//! `NavConfig`: every number of the navigation world, with defaults and range checks.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use super::scene::{Family, Split};
+
+/// Moving-obstacle presets: a preset fills the defaults, explicit fields override them.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstaclePreset {
+    Static,
+    Mild,
+    Dense,
+}
+
+/// Obstacle settings as written in a config; `None` means "the preset's value".
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObstacleConfig {
+    pub preset: ObstaclePreset,
+    pub count: Option<usize>,
+    pub speed_min: Option<f32>,
+    pub speed_max: Option<f32>,
+    pub radius: Option<f32>,
+    /// Relative weights of the motion patterns (patrol, back_and_forth, crossing).
+    pub pattern_weights: Option<[f32; 3]>,
+}
+
+impl Default for ObstacleConfig {
+    fn default() -> Self {
+        Self {
+            preset: ObstaclePreset::Mild,
+            count: None,
+            speed_min: None,
+            speed_max: None,
+            radius: None,
+            pattern_weights: None,
+        }
+    }
+}
+
+/// Obstacle settings with the preset applied.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObstacleParams {
+    pub count: usize,
+    pub speed_min: f32,
+    pub speed_max: f32,
+    pub radius: f32,
+    pub pattern_weights: [f32; 3],
+}
+
+impl ObstacleConfig {
+    pub fn preset(preset: ObstaclePreset) -> Self {
+        Self {
+            preset,
+            ..Self::default()
+        }
+    }
+
+    pub fn resolve(&self) -> ObstacleParams {
+        let (count, smin, smax) = match self.preset {
+            ObstaclePreset::Static => (0, 0.0, 0.0),
+            ObstaclePreset::Mild => (3, 0.25, 0.6),
+            ObstaclePreset::Dense => (10, 0.5, 1.2),
+        };
+        ObstacleParams {
+            count: self.count.unwrap_or(count),
+            speed_min: self.speed_min.unwrap_or(smin),
+            speed_max: self.speed_max.unwrap_or(smax),
+            radius: self.radius.unwrap_or(0.25),
+            pattern_weights: self.pattern_weights.unwrap_or([0.5, 0.25, 0.25]),
+        }
+    }
+}
+
+/// Which observation fields the env emits.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObsToggles {
+    pub rgb: bool,
+    pub depth: bool,
+    pub pose: bool,
+    pub prev_action: bool,
+    pub goal: bool,
+    pub alert: bool,
+    pub obstacles: bool,
+}
+
+impl Default for ObsToggles {
+    fn default() -> Self {
+        Self {
+            rgb: true,
+            depth: true,
+            pose: true,
+            prev_action: true,
+            goal: true,
+            alert: true,
+            obstacles: true,
+        }
+    }
+}
+
+/// Habitat-PointNav-style reward weights.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    pub success_bonus: f32,
+    /// Added every step (negative).
+    pub slack: f32,
+    /// Multiplies the decrease of the geodesic distance to the goal.
+    pub progress: f32,
+    /// Subtracted on a step with contact with a moving obstacle.
+    pub moving_contact_penalty: f32,
+    /// Subtracted on a step whose forward move was blocked by static geometry.
+    pub static_contact_penalty: f32,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self {
+            success_bonus: 2.5,
+            slack: -0.01,
+            progress: 1.0,
+            moving_contact_penalty: 0.25,
+            static_contact_penalty: 0.0,
+        }
+    }
+}
+
+/// The navigation environment's configuration. Unknown keys are errors; missing keys take the
+/// defaults below.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct NavConfig {
+    pub family: Family,
+    pub split: Split,
+    /// An authored scene (JSON); when set, every episode uses it and `family`/`split` are unused.
+    pub scene_file: Option<PathBuf>,
+    /// Episodes sampled in one scene before the next scene is drawn.
+    pub episodes_per_scene: usize,
+    /// Image height and width (presets 128, 64, 32).
+    pub resolution: usize,
+    pub hfov_degrees: f32,
+    pub camera_height: f32,
+    pub depth_min: f32,
+    pub depth_max: f32,
+    pub observations: ObsToggles,
+    pub turn_degrees: f32,
+    pub forward_step: f32,
+    /// Seconds per control step (sets how far obstacles move per step).
+    pub step_seconds: f32,
+    pub robot_radius: f32,
+    pub robot_height: f32,
+    /// A forward move stopped by static geometry slides along it (habitat-sim's default).
+    pub allow_sliding: bool,
+    pub success_distance: f32,
+    pub max_steps: usize,
+    pub geodesic_min: f32,
+    pub geodesic_max: f32,
+    /// Cell size of the occupancy grid used for geodesic distance and reachability (m).
+    pub grid_resolution: f32,
+    pub obstacles: ObstacleConfig,
+    /// Minimum clearance between a spawned obstacle and the robot's start (m, surface to surface).
+    pub obstacle_spawn_clearance: f32,
+    pub alert_radius: f32,
+    pub sensing_range: f32,
+    pub k_nearest: usize,
+    /// Obstacle tracks are published every `publish_every` control steps.
+    pub publish_every: usize,
+    /// Steps between a track sample's capture and its arrival.
+    pub publish_latency: usize,
+    /// Probability that a published sample is lost.
+    pub publish_drop: f32,
+    pub reach_distance: f32,
+    /// A reach target counts as reachable if its path fits in this many forward steps.
+    pub reach_budget_steps: usize,
+    pub reach_with_obstacles: bool,
+    /// Surface distance below which a moving obstacle counts as touching the robot.
+    pub contact_distance: f32,
+    /// Personal-space radius for PSC (m, surface to surface).
+    pub psc_radius: f32,
+    /// Eq. 4 risk label horizon K and distance threshold; used by [`super::labels::risk_labels`]
+    /// in the training layer, which sees whole sequences.
+    pub risk_k: usize,
+    pub risk_tau_d: f32,
+    pub reward: RewardConfig,
+}
+
+impl Default for NavConfig {
+    fn default() -> Self {
+        Self {
+            family: Family::Apartment,
+            split: Split::Train,
+            scene_file: None,
+            episodes_per_scene: 4,
+            resolution: 128,
+            hfov_degrees: 90.0,
+            camera_height: 0.88,
+            depth_min: 0.1,
+            depth_max: 5.0,
+            observations: ObsToggles::default(),
+            turn_degrees: 10.0,
+            forward_step: 0.25,
+            step_seconds: 0.25,
+            robot_radius: 0.18,
+            robot_height: 0.88,
+            allow_sliding: true,
+            success_distance: 0.36,
+            max_steps: 500,
+            geodesic_min: 1.0,
+            geodesic_max: 12.0,
+            grid_resolution: 0.1,
+            obstacles: ObstacleConfig::default(),
+            obstacle_spawn_clearance: 1.0,
+            alert_radius: 1.0,
+            sensing_range: 3.0,
+            k_nearest: 4,
+            publish_every: 2,
+            publish_latency: 0,
+            publish_drop: 0.0,
+            reach_distance: 1.0,
+            reach_budget_steps: 8,
+            reach_with_obstacles: true,
+            contact_distance: 0.02,
+            psc_radius: 0.5,
+            risk_k: 5,
+            risk_tau_d: 0.3,
+            reward: RewardConfig::default(),
+        }
+    }
+}
+
+type Invalid = (String, String);
+
+fn check(ok: bool, key: &str, msg: &str) -> Result<(), Invalid> {
+    if ok {
+        Ok(())
+    } else {
+        Err((key.to_string(), msg.to_string()))
+    }
+}
+
+impl NavConfig {
+    /// Range checks; the error names the key path (e.g. `obstacles.count`) and the problem.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check(
+            (8..=512).contains(&self.resolution),
+            "resolution",
+            "must be in 8..=512 (presets 128, 64, 32)",
+        )?;
+        check(
+            self.hfov_degrees > 10.0 && self.hfov_degrees < 170.0,
+            "hfov_degrees",
+            "must be in (10, 170)",
+        )?;
+        check(
+            self.camera_height > 0.05 && self.camera_height < 2.3,
+            "camera_height",
+            "must be in (0.05, 2.3) m",
+        )?;
+        check(self.depth_min > 0.0, "depth_min", "must be > 0")?;
+        check(
+            self.depth_max > self.depth_min,
+            "depth_max",
+            "must be > depth_min",
+        )?;
+        check(
+            self.turn_degrees > 0.0 && self.turn_degrees <= 90.0,
+            "turn_degrees",
+            "must be in (0, 90] (10 or 30 usual)",
+        )?;
+        check(
+            self.forward_step > 0.0 && self.forward_step <= 1.0,
+            "forward_step",
+            "must be in (0, 1] m",
+        )?;
+        check(self.step_seconds > 0.0, "step_seconds", "must be > 0")?;
+        check(
+            self.robot_radius >= 0.05 && self.robot_radius <= 0.5,
+            "robot_radius",
+            "must be in [0.05, 0.5] m",
+        )?;
+        check(
+            self.robot_height > 0.1 && self.robot_height < 2.0,
+            "robot_height",
+            "must be in (0.1, 2.0) m",
+        )?;
+        check(
+            self.success_distance > 0.0,
+            "success_distance",
+            "must be > 0",
+        )?;
+        check(self.max_steps > 0, "max_steps", "must be > 0")?;
+        check(
+            self.episodes_per_scene > 0,
+            "episodes_per_scene",
+            "must be > 0",
+        )?;
+        check(self.geodesic_min >= 0.0, "geodesic_min", "must be >= 0")?;
+        check(
+            self.geodesic_max > self.geodesic_min,
+            "geodesic_max",
+            "must be > geodesic_min",
+        )?;
+        check(
+            self.grid_resolution >= 0.02 && self.grid_resolution <= 0.25,
+            "grid_resolution",
+            "must be in [0.02, 0.25] m",
+        )?;
+        let o = self.obstacles.resolve();
+        check(o.count <= 200, "obstacles.count", "must be <= 200")?;
+        check(o.speed_min >= 0.0, "obstacles.speed_min", "must be >= 0")?;
+        check(
+            o.speed_max >= o.speed_min && o.speed_max <= 3.0,
+            "obstacles.speed_max",
+            "must be in [speed_min, 3] m/s",
+        )?;
+        check(
+            o.radius >= 0.1 && o.radius <= 0.6,
+            "obstacles.radius",
+            "must be in [0.1, 0.6] m",
+        )?;
+        check(
+            o.pattern_weights.iter().all(|w| *w >= 0.0)
+                && o.pattern_weights.iter().sum::<f32>() > 0.0,
+            "obstacles.pattern_weights",
+            "must be >= 0 with a positive sum",
+        )?;
+        check(
+            self.obstacle_spawn_clearance >= 0.0,
+            "obstacle_spawn_clearance",
+            "must be >= 0",
+        )?;
+        check(self.alert_radius >= 0.0, "alert_radius", "must be >= 0")?;
+        check(self.sensing_range > 0.0, "sensing_range", "must be > 0")?;
+        check(self.k_nearest <= 64, "k_nearest", "must be <= 64")?;
+        check(self.publish_every >= 1, "publish_every", "must be >= 1")?;
+        check(
+            (0.0..1.0).contains(&self.publish_drop),
+            "publish_drop",
+            "must be in [0, 1)",
+        )?;
+        check(self.reach_distance > 0.0, "reach_distance", "must be > 0")?;
+        check(
+            self.reach_budget_steps >= 1,
+            "reach_budget_steps",
+            "must be >= 1",
+        )?;
+        check(
+            self.contact_distance >= 0.0,
+            "contact_distance",
+            "must be >= 0",
+        )?;
+        check(self.psc_radius >= 0.0, "psc_radius", "must be >= 0")?;
+        check(self.risk_k >= 1, "risk_k", "must be >= 1")?;
+        check(self.risk_tau_d >= 0.0, "risk_tau_d", "must be >= 0")?;
+        check(self.reward.slack <= 0.0, "reward.slack", "must be <= 0")?;
+        Ok(())
+    }
+
+    /// Reach budget as a path length (m).
+    pub fn reach_budget(&self) -> f32 {
+        self.reach_budget_steps as f32 * self.forward_step
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn preset_defaults_are_overridden_by_numbers() {
+        let mut o = ObstacleConfig::preset(ObstaclePreset::Dense);
+        assert_eq!(o.resolve().count, 10);
+        o.count = Some(2);
+        assert_eq!(o.resolve().count, 2);
+        assert_eq!(
+            ObstacleConfig::preset(ObstaclePreset::Static)
+                .resolve()
+                .count,
+            0
+        );
+    }
+
+    #[test]
+    fn validate_names_the_key() {
+        let mut c = NavConfig::default();
+        assert!(c.validate().is_ok());
+        c.obstacles.speed_min = Some(-1.0);
+        assert_eq!(c.validate().unwrap_err().0, "obstacles.speed_min");
+    }
+
+    #[test]
+    fn json_round_trip_and_unknown_keys() {
+        let c = NavConfig::default();
+        let s = serde_json::to_string(&c).unwrap();
+        assert_eq!(serde_json::from_str::<NavConfig>(&s).unwrap(), c);
+        assert!(serde_json::from_str::<NavConfig>(r#"{"resolutoin": 64}"#).is_err());
+        let p: NavConfig =
+            serde_json::from_str(r#"{"obstacles": {"preset": "dense", "count": 4}}"#).unwrap();
+        assert_eq!(p.obstacles.resolve().count, 4);
+    }
+}

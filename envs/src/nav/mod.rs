@@ -1,0 +1,584 @@
+//! Indoor navigation among moving obstacles: procedural apartments and HM3D-like homes on
+//! rapier3d, a fast column renderer for RGB / depth / semantics, habitat PointNav rewards and
+//! metrics, and per-step safety labels.
+//!
+//! Actions (`Discrete(4)`): 0 stop, 1 forward `forward_step` m, 2 turn left, 3 turn right
+//! (`turn_degrees`). STOP ends the episode (success when the geodesic distance to the goal is
+//! within `success_distance`); `max_steps` truncates.
+//!
+//! Observations (each can be switched off): `rgb` `[3,H,W]` u8, `depth` `[1,H,W]` u16 (planar depth
+//! clipped to `depth_min..depth_max`, mapped linearly to 0..65535), `pose` `[3]` f32 (x, y,
+//! heading relative to the episode start), `prev_action` `[4]` f32 one-hot (zeros after reset),
+//! `goal` `[3]` f32 (distance, cos, sin of the bearing in the robot frame), `alert` `[1]` f32 (1
+//! when a moving obstacle's surface is within `alert_radius`), `obstacles` `[k,5]` f32: per tracked
+//! obstacle (x, y, vx, vy, age s) in the robot frame, nearest first; empty rows are
+//! `[0, 0, 0, 0, -1]`.
+//!
+//! Info: `semantic` `[H,W]` u8 ([`scene::Category`] ids: 0 void, 1 floor, 2 wall, 3 ceiling,
+//! 4 door, 5 person, 6 bed, 7 chair, 8 table, 9 sofa, 10 cabinet, 11 plant, 12 toilet, 13 tv,
+//! 14 sink, 15 shelf, 16 counter, 17 refrigerator, 18 bathtub, 19 pillar, 20 clutter),
+//! `contact_moving` `[1]` (the robot's move was stopped by a pedestrian, a pedestrian was stopped
+//! by the robot, or a surface gap <= `contact_distance`), `contact_static` `[1]` (the forward move
+//! hit static geometry; with sliding the robot may still have moved), `d_obs` `[1]` (surface gap
+//! to the nearest pedestrian, capped at `sensing_range`), `reach` `[8]` (target `k` lies
+//! `reach_distance` away at `45°·k` counter-clockwise from the heading: 0 ahead, 2 left, 4
+//! behind, 6 right), `geo_dist` `[1]` (m), all f32.
+//!
+//! Frames: the floor plane is (x, y) in metres, heading counter-clockwise from +x; "robot frame"
+//! is x ahead, y left. Rapier is y-up, so floor point (x, y) at height z is rapier (x, z, y).
+
+pub mod bench;
+pub mod config;
+pub mod episode;
+mod error;
+pub mod geom;
+pub mod labels;
+pub mod metrics;
+pub mod obstacles;
+pub mod physics;
+pub mod planner;
+pub mod render;
+pub mod reward;
+pub mod scene;
+pub mod sensors;
+mod spaces;
+mod tools;
+
+pub use bench::{bench_env, BenchReport};
+pub use config::{
+    NavConfig, ObsToggles, ObstacleConfig, ObstacleParams, ObstaclePreset, RewardConfig,
+};
+pub use error::NavError;
+pub use labels::risk_labels;
+pub use planner::{reachable, NavGrid};
+pub use scene::{Category, Family, Scene, Split};
+pub use tools::render_to_dir;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::{Action, ActionSpace, Env, Metric, ObsMut, ObsSpace, Step};
+use episode::EpisodeSpec;
+use geom::{from_heading, wrap_angle, Vec2};
+use metrics::EpisodeStats;
+use obstacles::Pedestrian;
+use physics::{Disc, Physics};
+use render::{Frame, PedView, Renderer};
+use sensors::Tracker;
+use spaces::*;
+
+/// Everything that depends on the scene only.
+pub struct World {
+    pub scene: Scene,
+    pub physics: Physics,
+    /// Inflated by the robot radius.
+    pub grid: NavGrid,
+    /// Inflated by the pedestrian radius (plus half a cell diagonal, so paths between free cell
+    /// centres keep clear).
+    pub ped_grid: NavGrid,
+    pub renderer: Renderer,
+}
+
+impl World {
+    pub fn new(scene: Scene, cfg: &NavConfig) -> Self {
+        let res = cfg.grid_resolution;
+        let ped_r = cfg.obstacles.resolve().radius;
+        World {
+            physics: Physics::new(&scene),
+            grid: NavGrid::new(&scene, cfg.robot_radius, cfg.robot_height, res),
+            ped_grid: NavGrid::new(
+                &scene,
+                ped_r + res * std::f32::consts::FRAC_1_SQRT_2,
+                obstacles::PEDESTRIAN_HEIGHT,
+                res,
+            ),
+            renderer: Renderer::new(
+                &scene,
+                cfg.resolution,
+                cfg.hfov_degrees.to_radians(),
+                cfg.camera_height,
+                (cfg.depth_min, cfg.depth_max),
+            ),
+            scene,
+        }
+    }
+}
+
+/// State of the running episode.
+pub struct Episode {
+    pub spec: EpisodeSpec,
+    pub pos: Vec2,
+    pub heading: f32,
+    pub pedestrians: Vec<Pedestrian>,
+    pub t: usize,
+    pub stats: EpisodeStats,
+    pub trajectory: Vec<Vec2>,
+    tracker: Tracker,
+    prev_action: Option<usize>,
+    prev_geo: f32,
+    robot_vel: Vec2,
+}
+
+/// The navigation environment.
+pub struct NavEnv {
+    cfg: NavConfig,
+    pending: Option<NavConfig>,
+    authored: Option<Scene>,
+    obs_space: ObsSpace,
+    idx: ObsIndex,
+    info_space: ObsSpace,
+    action_space: ActionSpace,
+    rng: ChaCha8Rng,
+    world: Option<World>,
+    scene_seed: u64,
+    episodes_in_scene: usize,
+    ep: Option<Episode>,
+}
+
+/// How many scenes a reset tries before giving up.
+const SCENE_TRIES: usize = 20;
+
+fn load_authored(cfg: &NavConfig) -> Result<Option<Scene>, NavError> {
+    let Some(path) = &cfg.scene_file else {
+        return Ok(None);
+    };
+    let scene = Scene::load(path)?;
+    scene.validate(cfg.robot_radius, cfg.grid_resolution)?;
+    Ok(Some(scene))
+}
+
+impl NavEnv {
+    pub fn new(cfg: &NavConfig) -> Result<NavEnv, NavError> {
+        cfg.validate().map_err(NavError::config)?;
+        let authored = load_authored(cfg)?;
+        // Fail early when the obstacle count cannot fit (on the authored or a sample scene).
+        let probe = match &authored {
+            Some(s) => s.clone(),
+            None => Scene::generate(
+                cfg.family,
+                scene::sample_scene_seed(&mut ChaCha8Rng::seed_from_u64(0), cfg.split),
+            ),
+        };
+        check_capacity(&probe, cfg)?;
+        let (obs_space, idx) = observation_space(cfg);
+        Ok(NavEnv {
+            cfg: cfg.clone(),
+            pending: None,
+            authored,
+            obs_space,
+            idx,
+            info_space: info_space(cfg),
+            action_space: ActionSpace::Discrete(4),
+            rng: ChaCha8Rng::seed_from_u64(0),
+            world: None,
+            scene_seed: 0,
+            episodes_in_scene: 0,
+            ep: None,
+        })
+    }
+
+    pub fn config(&self) -> &NavConfig {
+        &self.cfg
+    }
+
+    /// Change settings from the next reset on (curriculum stages). Settings that change the
+    /// observation or info spaces (resolution, toggles, `k_nearest`) are refused.
+    pub fn apply_config(&mut self, cfg: &NavConfig) -> Result<(), NavError> {
+        cfg.validate().map_err(NavError::config)?;
+        let same = |a: &NavConfig, b: &NavConfig| {
+            a.resolution == b.resolution
+                && a.observations == b.observations
+                && a.k_nearest == b.k_nearest
+        };
+        if !same(cfg, &self.cfg) {
+            return Err(NavError::Config {
+                key: "resolution/observations/k_nearest".into(),
+                message: "cannot change the observation space of a running env".into(),
+            });
+        }
+        if let Some(s) = load_authored(cfg)?.as_ref().or(self.authored.as_ref()) {
+            check_capacity(s, cfg)?;
+        }
+        self.pending = Some(cfg.clone());
+        Ok(())
+    }
+
+    /// Replace the obstacle settings from the next reset on.
+    pub fn set_obstacles(&mut self, obstacles: ObstacleConfig) -> Result<(), NavError> {
+        let mut cfg = self.pending.clone().unwrap_or_else(|| self.cfg.clone());
+        cfg.obstacles = obstacles;
+        self.apply_config(&cfg)
+    }
+
+    pub fn world(&self) -> Option<&World> {
+        self.world.as_ref()
+    }
+
+    pub fn episode(&self) -> Option<&Episode> {
+        self.ep.as_ref()
+    }
+
+    /// The seed of the current scene (generated scenes).
+    pub fn scene_seed(&self) -> u64 {
+        self.scene_seed
+    }
+
+    fn take_pending(&mut self) -> Result<(), NavError> {
+        let Some(cfg) = self.pending.take() else {
+            return Ok(());
+        };
+        let scene_changed = cfg.family != self.cfg.family
+            || cfg.split != self.cfg.split
+            || cfg.scene_file != self.cfg.scene_file
+            || cfg.robot_radius != self.cfg.robot_radius
+            || cfg.grid_resolution != self.cfg.grid_resolution
+            || cfg.obstacles.resolve().radius != self.cfg.obstacles.resolve().radius
+            || cfg.hfov_degrees != self.cfg.hfov_degrees
+            || cfg.camera_height != self.cfg.camera_height;
+        if scene_changed {
+            self.authored = load_authored(&cfg)?;
+            self.world = None;
+        }
+        self.cfg = cfg;
+        Ok(())
+    }
+
+    /// Start an episode; errors when no scene yields a valid episode with the obstacles asked.
+    pub fn try_reset(&mut self, seed: Option<u64>, obs: &mut ObsMut) -> Result<(), NavError> {
+        if let Some(seed) = seed {
+            self.rng = ChaCha8Rng::seed_from_u64(seed);
+            self.world = None;
+        }
+        self.take_pending()?;
+        let mut last_err = None;
+        for _ in 0..SCENE_TRIES {
+            if self.world.is_none() || self.episodes_in_scene >= self.cfg.episodes_per_scene {
+                self.new_world();
+            }
+            match self.new_episode() {
+                Ok(ep) => {
+                    self.ep = Some(ep);
+                    self.episodes_in_scene += 1;
+                    self.write_obs(obs, None);
+                    return Ok(());
+                }
+                Err(e) => {
+                    if self.authored.is_some() {
+                        return Err(e);
+                    }
+                    last_err = Some(e);
+                    self.world = None;
+                }
+            }
+        }
+        Err(last_err.expect("at least one try"))
+    }
+
+    fn new_world(&mut self) {
+        let scene = match &self.authored {
+            Some(s) => s.clone(),
+            None => {
+                self.scene_seed = scene::sample_scene_seed(&mut self.rng, self.cfg.split);
+                Scene::generate(self.cfg.family, self.scene_seed)
+            }
+        };
+        self.world = Some(World::new(scene, &self.cfg));
+        self.episodes_in_scene = 0;
+    }
+
+    fn new_episode(&mut self) -> Result<Episode, NavError> {
+        let cfg = &self.cfg;
+        let w = self.world.as_ref().expect("world built before episodes");
+        let spec = match &w.scene.episode {
+            Some(a) => episode::authored(&w.grid, a.start, a.goal),
+            None => episode::sample(
+                &w.grid,
+                (cfg.geodesic_min, cfg.geodesic_max),
+                &mut self.rng,
+                10,
+            )
+            .ok_or(NavError::NoValidEpisode {
+                scene: self.scene_seed,
+                min: cfg.geodesic_min,
+                max: cfg.geodesic_max,
+            })?,
+        };
+        let robot = Disc {
+            pos: spec.start,
+            radius: cfg.robot_radius,
+            height: cfg.robot_height,
+        };
+        let path = w.grid.path(spec.start, spec.goal).unwrap_or_default();
+        let params = cfg.obstacles.resolve();
+        let pedestrians = obstacles::spawn(
+            &params,
+            &w.ped_grid,
+            &robot,
+            cfg.obstacle_spawn_clearance,
+            &path,
+            &mut self.rng,
+        )?;
+        let mut tracker = Tracker::new(cfg.publish_every, cfg.publish_latency, cfg.publish_drop);
+        tracker.reset(&mut self.rng);
+        tracker.capture(
+            0,
+            pedestrians.iter().map(|p| (p.disc.pos, p.vel)),
+            &mut self.rng,
+        );
+        Ok(Episode {
+            pos: spec.start,
+            heading: spec.heading,
+            prev_geo: spec.geodesic,
+            stats: EpisodeStats {
+                geodesic: spec.geodesic,
+                ..Default::default()
+            },
+            trajectory: vec![spec.start],
+            spec,
+            pedestrians,
+            t: 0,
+            tracker,
+            prev_action: None,
+            robot_vel: Vec2::ZERO,
+        })
+    }
+
+    fn robot(&self, pos: Vec2) -> Disc {
+        Disc {
+            pos,
+            radius: self.cfg.robot_radius,
+            height: self.cfg.robot_height,
+        }
+    }
+
+    /// Write the observation row and, when given, the rendered semantic image.
+    fn write_obs(&mut self, obs: &mut ObsMut, semantic: Option<&mut [u8]>) {
+        let ep = self.ep.as_ref().expect("an episode is running");
+        let w = self.world.as_mut().expect("a world is built");
+        let cfg = &self.cfg;
+        let robot = Disc {
+            pos: ep.pos,
+            radius: cfg.robot_radius,
+            height: cfg.robot_height,
+        };
+        let discs: Vec<Disc> = ep.pedestrians.iter().map(|p| p.disc).collect();
+        let d_obs = labels::d_obs(&robot, &discs, cfg.sensing_range);
+        let (mut rgb, mut depth) = (None, None);
+        for (i, f) in obs.fields.iter_mut().enumerate() {
+            let i = Some(i);
+            if i == self.idx.rgb {
+                rgb = Some(f.u8());
+            } else if i == self.idx.depth {
+                depth = Some(f.u16());
+            } else if i == self.idx.pose {
+                f.f32().copy_from_slice(&sensors::pose(
+                    ep.spec.start,
+                    ep.spec.heading,
+                    ep.pos,
+                    ep.heading,
+                ));
+            } else if i == self.idx.prev_action {
+                let v = f.f32();
+                v.fill(0.0);
+                if let Some(a) = ep.prev_action {
+                    v[a] = 1.0;
+                }
+            } else if i == self.idx.goal {
+                f.f32()
+                    .copy_from_slice(&sensors::goal(ep.pos, ep.heading, ep.spec.goal));
+            } else if i == self.idx.alert {
+                f.f32()[0] = (!discs.is_empty() && d_obs <= cfg.alert_radius) as u8 as f32;
+            } else if i == self.idx.obstacles {
+                ep.tracker.write(
+                    ep.t,
+                    cfg.step_seconds,
+                    ep.pos,
+                    ep.heading,
+                    ep.robot_vel,
+                    cfg.sensing_range,
+                    f.f32(),
+                );
+            }
+        }
+        if rgb.is_some() || depth.is_some() || semantic.is_some() {
+            let peds: Vec<PedView> = ep
+                .pedestrians
+                .iter()
+                .map(|p| PedView {
+                    pos: p.disc.pos,
+                    radius: p.disc.radius,
+                    height: p.disc.height,
+                    shirt: p.shirt,
+                })
+                .collect();
+            w.renderer.render(
+                ep.pos,
+                ep.heading,
+                &peds,
+                Frame {
+                    rgb,
+                    depth,
+                    semantic,
+                },
+            );
+        }
+    }
+}
+
+fn check_capacity(scene: &Scene, cfg: &NavConfig) -> Result<(), NavError> {
+    let p = cfg.obstacles.resolve();
+    let res = cfg.grid_resolution;
+    let grid = NavGrid::new(
+        scene,
+        p.radius + res * std::f32::consts::FRAC_1_SQRT_2,
+        obstacles::PEDESTRIAN_HEIGHT,
+        res,
+    );
+    let max = obstacles::capacity(grid.free_area(), p.radius);
+    if p.count > max {
+        return Err(NavError::ObstacleCountImpossible {
+            count: p.count,
+            max,
+            free_area: grid.free_area(),
+        });
+    }
+    Ok(())
+}
+
+impl Env for NavEnv {
+    fn observation_space(&self) -> &ObsSpace {
+        &self.obs_space
+    }
+    fn action_space(&self) -> &ActionSpace {
+        &self.action_space
+    }
+    fn info_space(&self) -> &ObsSpace {
+        &self.info_space
+    }
+
+    /// Panics when no valid episode can be built (see [`NavEnv::try_reset`]).
+    fn reset(&mut self, seed: Option<u64>, obs: &mut ObsMut) {
+        if let Err(e) = self.try_reset(seed, obs) {
+            panic!("NavEnv reset failed: {e}");
+        }
+    }
+
+    fn step(&mut self, action: Action, obs: &mut ObsMut, info: &mut ObsMut) -> Step {
+        let Action::Discrete(a) = action else {
+            panic!("NavEnv takes a discrete action")
+        };
+        assert!(a < 4, "NavEnv action must be 0..4, got {a}");
+        let cfg = self.cfg.clone();
+        let robot_now = self.robot(self.ep.as_ref().expect("reset before step").pos);
+        let w = self.world.as_mut().expect("a world is built");
+        let ep = self.ep.as_mut().expect("reset before step");
+        let old = ep.pos;
+        let (mut contact_moving, mut contact_static) = (false, false);
+        let turn = cfg.turn_degrees.to_radians();
+        match a {
+            1 => {
+                let others: Vec<Disc> = ep.pedestrians.iter().map(|p| p.disc).collect();
+                let m = w.physics.sweep(
+                    &robot_now,
+                    from_heading(ep.heading) * cfg.forward_step,
+                    &others,
+                    cfg.allow_sliding,
+                );
+                ep.pos = m.pos;
+                contact_static = m.hit_static;
+                contact_moving = m.hit_moving.is_some();
+            }
+            2 => ep.heading = wrap_angle(ep.heading + turn),
+            3 => ep.heading = wrap_angle(ep.heading - turn),
+            _ => {}
+        }
+        let robot = Disc {
+            pos: ep.pos,
+            ..robot_now
+        };
+        for i in 0..ep.pedestrians.len() {
+            let others: Vec<Disc> = ep
+                .pedestrians
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, p)| p.disc)
+                .collect();
+            contact_moving |= ep.pedestrians[i].step(cfg.step_seconds, &robot, &others);
+        }
+        ep.t += 1;
+        ep.robot_vel = (ep.pos - old) / cfg.step_seconds;
+        ep.prev_action = Some(a);
+        ep.tracker.capture(
+            ep.t,
+            ep.pedestrians.iter().map(|p| (p.disc.pos, p.vel)),
+            &mut self.rng,
+        );
+        let discs: Vec<Disc> = ep.pedestrians.iter().map(|p| p.disc).collect();
+        let d_obs = labels::d_obs(&robot, &discs, cfg.sensing_range);
+        contact_moving |= !discs.is_empty() && d_obs <= cfg.contact_distance;
+        let geo = ep.spec.field.at(&w.grid, ep.pos);
+        let terminated = a == 0;
+        let success = terminated && geo <= cfg.success_distance;
+        let truncated = !terminated && ep.t >= cfg.max_steps;
+        let reward = reward::reward(
+            &cfg.reward,
+            ep.prev_geo,
+            geo,
+            success,
+            contact_moving,
+            contact_static,
+        );
+        ep.prev_geo = geo;
+        ep.stats.record(
+            ep.pos.distance(old),
+            contact_moving,
+            contact_static,
+            d_obs,
+            cfg.psc_radius,
+        );
+        ep.stats.success = success;
+        ep.trajectory.push(ep.pos);
+
+        // Labels.
+        let mut reach = [0.0f32; 8];
+        if cfg.reach_with_obstacles {
+            let blocked: Vec<(Vec2, f32)> = discs.iter().map(|d| (d.pos, d.radius)).collect();
+            w.grid.set_obstacles(&blocked);
+        }
+        labels::reach(
+            &w.grid,
+            ep.pos,
+            ep.heading,
+            cfg.reach_distance,
+            cfg.reach_budget(),
+            cfg.reach_with_obstacles,
+            &mut reach,
+        );
+        let mut semantic = None;
+        for (i, f) in info.fields.iter_mut().enumerate() {
+            match i {
+                INFO_SEMANTIC => semantic = Some(f.u8()),
+                INFO_CONTACT_MOVING => f.f32()[0] = contact_moving as u8 as f32,
+                INFO_CONTACT_STATIC => f.f32()[0] = contact_static as u8 as f32,
+                INFO_D_OBS => f.f32()[0] = d_obs,
+                INFO_REACH => f.f32().copy_from_slice(&reach),
+                INFO_GEO_DIST => f.f32()[0] = geo,
+                _ => {}
+            }
+        }
+        self.write_obs(obs, semantic);
+        Step {
+            reward,
+            terminated,
+            truncated,
+        }
+    }
+
+    fn episode_metrics(&self) -> Vec<Metric> {
+        self.ep
+            .as_ref()
+            .map(|e| e.stats.metrics())
+            .unwrap_or_default()
+    }
+}
