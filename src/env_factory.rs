@@ -1,6 +1,7 @@
 //! Build the vectorised env an experiment's `env` section describes.
 
 use hwmrl_envs::cartpole::CartPole;
+use hwmrl_envs::nav::NavEnv;
 use hwmrl_envs::{Env, VecEnv};
 
 use crate::config::EnvConfig;
@@ -19,6 +20,11 @@ pub fn make_env(cfg: &EnvConfig) -> Result<Box<dyn Env>, EnvBuildError> {
         "CartPole-v1" => Ok(Box::new(CartPole::new(
             cfg.cartpole.clone().unwrap_or_default().mask_velocity,
         ))),
+        "nav" => {
+            let nav = NavEnv::new(&cfg.nav.clone().unwrap_or_default())
+                .map_err(|e| EnvBuildError::Nav(e.to_string()))?;
+            Ok(Box::new(nav))
+        }
         other => Err(EnvBuildError::Unknown(other.to_string())),
     }
 }

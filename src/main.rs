@@ -53,6 +53,33 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
+    /// Write PNGs of RGB, depth, semantics and the top-down map of a navigation episode.
+    Render {
+        #[arg(long)]
+        config: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 60)]
+        steps: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
+    /// Measure rendering and full env steps of the navigation world.
+    BenchEnv {
+        #[arg(long)]
+        config: PathBuf,
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Measuring time in seconds.
+        #[arg(long, default_value_t = 6.0)]
+        seconds: f64,
+        #[arg(long)]
+        json: bool,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+    },
     /// Evaluate a run's latest checkpoint deterministically.
     Eval {
         #[arg(long)]
@@ -177,6 +204,40 @@ fn run(cli: Cli) -> Result<(), Failure> {
             );
             Ok(())
         }
+        Command::Render {
+            config,
+            out,
+            steps,
+            seed,
+            sets,
+        } => {
+            let nav = nav_config(&config, &sets)?;
+            let files =
+                hwmrl::envs::nav::render_to_dir(&nav, seed, steps, &out).map_err(|e| fail(1, e))?;
+            println!("wrote {} images to {}", files.len(), out.display());
+            Ok(())
+        }
+        Command::BenchEnv {
+            config,
+            threads,
+            seconds,
+            json,
+            sets,
+        } => {
+            let nav = nav_config(&config, &sets)?;
+            if threads == 0 || seconds <= 0.0 {
+                return Err(fail(2, "--threads and --seconds must be > 0"));
+            }
+            let report =
+                hwmrl::envs::nav::bench_env(&nav, threads, seconds).map_err(|e| fail(1, e))?;
+            let text = if json {
+                serde_json::to_string(&report)
+            } else {
+                serde_json::to_string_pretty(&report)
+            };
+            println!("{}", text.expect("report serialises"));
+            Ok(())
+        }
         Command::Eval {
             run_dir,
             episodes,
@@ -208,6 +269,25 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
     }
+}
+
+/// The `env.nav` section of a config whose env is the navigation world.
+fn nav_config(
+    path: &std::path::Path,
+    sets: &[String],
+) -> Result<hwmrl::envs::nav::NavConfig, Failure> {
+    let loaded: Loaded<Experiment> = config::load(path, sets)?;
+    if loaded.config.env.id != "nav" {
+        return Err(fail(
+            2,
+            format!(
+                "{}: env.id: this command needs the navigation env (`nav`), got `{}`",
+                path.display(),
+                loaded.config.env.id
+            ),
+        ));
+    }
+    Ok(loaded.config.env.nav.unwrap_or_default())
 }
 
 fn default_run_dir(config: &std::path::Path, seed: Option<u64>) -> PathBuf {

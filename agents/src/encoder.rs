@@ -2,6 +2,7 @@
 //! CNN backbone → 2-layer MLP, concatenated with an embedding of pose, previous action and goal,
 //! → GRU. The GRU state `h_t` is the latent `z_t` the world models consume.
 
+use burn::module::Param;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Initializer, Linear, PaddingConfig2d};
 use burn::prelude::*;
@@ -95,12 +96,16 @@ impl ObsFields {
     }
 }
 
+/// A padded convolution with orthogonal weights and zero bias (init.rs's rule for layers).
 fn conv(c_in: usize, c_out: usize, k: usize, stride: usize, device: &Device) -> Conv2d {
-    Conv2dConfig::new([c_in, c_out], [k, k])
+    let mut c = Conv2dConfig::new([c_in, c_out], [k, k])
         .with_stride([stride, stride])
         .with_padding(PaddingConfig2d::Explicit(k / 2, k / 2, k / 2, k / 2))
+        .with_bias(false)
         .with_initializer(Initializer::Orthogonal { gain: HIDDEN_GAIN })
-        .init(device)
+        .init(device);
+    c.bias = Some(Param::from_tensor(Tensor::zeros([c_out], device)));
+    c
 }
 
 /// Output side of a padded `k`-kernel convolution with `stride`.

@@ -14,21 +14,31 @@ use crate::agent::{
 };
 use crate::distribution::{choose, log_prob_entropy};
 use crate::init::{linear, HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN};
+use crate::mlp::{Activation, Mlp};
 use crate::spaces::Spaces;
 use crate::tensor::{concat_f32_fields, device_of, field_tensor, mask_tensor, to_vec, to_vec2};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GruConfig {
+    /// Width of a linear embedding of the observation before the GRU (0: none, as SB3).
     pub embed: usize,
     pub hidden: usize,
+    /// Hidden layers of the policy and value MLPs after the GRU.
+    pub head_hidden: Vec<usize>,
+    pub activation: Activation,
+    /// Give the critic its own GRU (SB3's `enable_critic_lstm`).
+    pub critic_gru: bool,
 }
 
 impl Default for GruConfig {
     fn default() -> Self {
         Self {
-            embed: 64,
+            embed: 0,
             hidden: 64,
+            head_hidden: vec![64],
+            activation: Activation::Relu,
+            critic_gru: true,
         }
     }
 }
@@ -91,17 +101,55 @@ impl GruCell {
     }
 }
 
+/// Observation → (embedding) → GRU → MLP head.
 #[derive(Module, Debug)]
-pub struct GruAgent {
-    embed: Linear,
+pub struct GruTower {
+    embed: Option<Linear>,
     cell: GruCell,
-    policy: Linear,
-    value: Linear,
+    head: Mlp,
     #[module(skip)]
-    num_actions: usize,
+    activation: Activation,
 }
 
-/// The hidden state of every env, on the CPU between steps.
+impl GruTower {
+    fn new(cfg: &GruConfig, d_in: usize, d_out: usize, out_gain: f64, device: &Device) -> Self {
+        let embed = (cfg.embed > 0).then(|| linear(d_in, cfg.embed, HIDDEN_GAIN, device));
+        let d = if cfg.embed > 0 { cfg.embed } else { d_in };
+        Self {
+            embed,
+            cell: GruCell::new(d, cfg.hidden, device),
+            head: Mlp::new(
+                cfg.hidden,
+                &cfg.head_hidden,
+                d_out,
+                out_gain,
+                cfg.activation,
+                device,
+            ),
+            activation: cfg.activation,
+        }
+    }
+
+    fn features(&self, x: Tensor<2>) -> Tensor<2> {
+        match &self.embed {
+            Some(e) => self.activation.apply(e.forward(x)),
+            None => x,
+        }
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct GruAgent {
+    actor: GruTower,
+    critic: Option<GruTower>,
+    value_head: Option<Linear>,
+    #[module(skip)]
+    num_actions: usize,
+    #[module(skip)]
+    hidden: usize,
+}
+
+/// The hidden state of every env (actor, then critic when it has its own GRU), on the CPU.
 pub struct GruMemory {
     pub hidden: Vec<f32>,
     size: usize,
@@ -131,27 +179,68 @@ impl Memory for GruMemory {
 impl GruAgent {
     pub fn new(cfg: &GruConfig, spaces: &Spaces, device: &Device) -> Self {
         let n = spaces.num_actions();
+        let d_in = spaces.f32_obs_len();
+        let (actor, critic, value_head) = if cfg.critic_gru {
+            (
+                GruTower::new(cfg, d_in, n, POLICY_GAIN, device),
+                Some(GruTower::new(cfg, d_in, 1, VALUE_GAIN, device)),
+                None,
+            )
+        } else {
+            (
+                GruTower::new(cfg, d_in, n, POLICY_GAIN, device),
+                None,
+                Some(linear(cfg.hidden, 1, VALUE_GAIN, device)),
+            )
+        };
         Self {
-            embed: linear(spaces.f32_obs_len(), cfg.embed, HIDDEN_GAIN, device),
-            cell: GruCell::new(cfg.embed, cfg.hidden, device),
-            policy: linear(cfg.hidden, n, POLICY_GAIN, device),
-            value: linear(cfg.hidden, 1, VALUE_GAIN, device),
+            actor,
+            critic,
+            value_head,
             num_actions: n,
+            hidden: cfg.hidden,
         }
     }
 
-    fn embed(&self, obs: &ObsBatch) -> Tensor<2> {
-        tanh(self.embed.forward(concat_f32_fields(obs, &device_of(self))))
+    /// Floats of recurrent state per env.
+    fn state_size(&self) -> usize {
+        self.hidden * if self.critic.is_some() { 2 } else { 1 }
     }
 
-    fn heads_of(&self, h: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
-        (
-            self.policy.forward(h.clone()),
-            self.value.forward(h).squeeze_dim::<1>(1),
-        )
+    /// One step (or a sequence, via `step`) of both towers from state `h` [rows, state_size].
+    /// Returns logits, values and the new state.
+    fn run(
+        &self,
+        obs: &ObsBatch,
+        h: Tensor<2>,
+        step: impl Fn(&GruCell, Tensor<2>, Tensor<2>) -> Tensor<2>,
+    ) -> (Tensor<2>, Tensor<1>, Tensor<2>) {
+        let x = concat_f32_fields(obs, &device_of(self));
+        let ha = step(
+            &self.actor.cell,
+            self.actor.features(x.clone()),
+            h.clone().narrow(1, 0, self.hidden),
+        );
+        let logits = self.actor.head.forward(ha.clone());
+        match (&self.critic, &self.value_head) {
+            (Some(c), _) => {
+                let hc = step(
+                    &c.cell,
+                    c.features(x),
+                    h.narrow(1, self.hidden, self.hidden),
+                );
+                let value = c.head.forward(hc.clone()).squeeze_dim::<1>(1);
+                (logits, value, Tensor::cat(vec![ha, hc], 1))
+            }
+            (None, Some(v)) => {
+                let value = v.forward(ha.clone()).squeeze_dim::<1>(1);
+                (logits, value, ha)
+            }
+            (None, None) => unreachable!("a critic GRU or a value head"),
+        }
     }
 
-    fn hidden_rows(&self, memory: &GruMemory, envs: &[usize]) -> Tensor<2> {
+    fn state_rows(&self, memory: &GruMemory, envs: &[usize]) -> Tensor<2> {
         let s = memory.size;
         let rows: Vec<f32> = envs
             .iter()
@@ -176,13 +265,13 @@ impl Agent for GruAgent {
     }
 
     fn extras_space(&self) -> ObsSpace {
-        ObsSpace::new(vec![FieldSpec::new("h0", &[self.cell.size()], DType::F32)])
+        ObsSpace::new(vec![FieldSpec::new("h0", &[self.state_size()], DType::F32)])
     }
 
     fn new_memory(&self, num_envs: usize) -> GruMemory {
         GruMemory {
-            hidden: vec![0.0; num_envs * self.cell.size()],
-            size: self.cell.size(),
+            hidden: vec![0.0; num_envs * self.state_size()],
+            size: self.state_size(),
         }
     }
 
@@ -193,10 +282,9 @@ impl Agent for GruAgent {
         let mut extras = ObsBatch::zeros(&self.extras_space(), obs.batch);
         extras.fields[0] = hwmrl_envs::Buffer::F32(memory.hidden.clone());
         let all: Vec<usize> = (0..obs.batch).collect();
-        let h = self
-            .cell
-            .forward(self.embed(obs), self.hidden_rows(memory, &all));
-        let (logits, value) = self.heads_of(h.clone());
+        let (logits, value, h) = self.run(obs, self.state_rows(memory, &all), |c, x, h| {
+            c.forward(x, h)
+        });
         memory.hidden = to_vec2(h);
         let rng = match mode {
             ActMode::Sample(rng) => Some(rng),
@@ -217,24 +305,19 @@ impl Agent for GruAgent {
     }
 
     fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &GruMemory) -> Vec<Vec<f32>> {
-        let h = self.cell.forward(
-            self.embed(&obs.select_rows(envs)),
-            self.hidden_rows(memory, envs),
+        let (_, value, _) = self.run(
+            &obs.select_rows(envs),
+            self.state_rows(memory, envs),
+            |c, x, h| c.forward(x, h),
         );
-        vec![to_vec(self.heads_of(h).1)]
+        vec![to_vec(value)]
     }
 
     fn evaluate(&self, batch: &TrainBatch) -> Evaluation {
         let device = device_of(self);
         let h0 = field_tensor(&batch.extras, 0, 1.0, &device).narrow(0, 0, batch.batch);
-        let h = self.cell.sequence(
-            self.embed(&batch.obs),
-            h0,
-            &batch.episode_start,
-            batch.seq_len,
-            batch.batch,
-        );
-        let (logits, value) = self.heads_of(h);
+        let (starts, t, b) = (&batch.episode_start, batch.seq_len, batch.batch);
+        let (logits, value, _) = self.run(&batch.obs, h0, |c, x, h| c.sequence(x, h, starts, t, b));
         let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[0]);
         Evaluation {
             heads: vec![HeadEval {

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 
 use hwmrl_agents::AgentConfig;
+use hwmrl_envs::nav::NavConfig;
 use serde::{Deserialize, Serialize};
 
 use super::loader::{Invalid, Validate};
@@ -34,9 +35,12 @@ pub struct EnvConfig {
     /// Worker threads stepping the envs; 0 = one per core.
     pub threads: usize,
     /// Settings of CartPole (only with `id: CartPole-v1`).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub cartpole: Option<CartPoleConfig>,
-    /// Settings of the navigation world (only with `id: nav`), see `hwmrl_envs::nav::NavConfig`.
-    pub nav: Option<serde_yaml::Value>,
+    /// Settings of the navigation world (only with `id: nav`): `hwmrl_envs::nav::NavConfig`
+    /// documents every key (scene family and split, resolution, obstacles, rewards, labels).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nav: Option<NavConfig>,
 }
 
 impl Default for EnvConfig {

@@ -9,11 +9,13 @@ use super::consistency::consistency_loss;
 use super::directions::{self, NUM_DIRECTIONS};
 use super::global_model::{downsample, GlobalModel};
 use super::graph::{node_feature_len, Sighting, TopoGraph};
-use super::labels::{future_mask, risk_label};
+use super::labels::rollout_labels;
+pub use super::layout::HwmError;
+use super::layout::Layout;
 use super::local_model::{LocalModel, LocalPrediction};
 use super::losses::{accuracy_auc, bce_with_logits, masked_mean};
 use super::memory::{EnvState, HwmMemory};
-use super::policy::{HighHead, LowHead, DIST_SCALE};
+use super::policy::{needs_decision, HighHead, LowHead, DIST_SCALE};
 use super::safety::{aggregate, at_directions, AdaptiveWeights};
 use super::trace::TraceStep;
 use crate::activation::sigmoid;
@@ -21,69 +23,20 @@ use crate::agent::{
     Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,
 };
 use crate::distribution::{choose, log_prob_entropy};
-use crate::encoder::{Encoder, EncoderError};
+use crate::encoder::Encoder;
 use crate::spaces::Spaces;
 use crate::tensor::{device_of, field_tensor, int_tensor, to_vec, to_vec2};
 
 /// Logit of a padded or non-candidate node.
 const MASKED: f32 = -1e9;
 
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum HwmError {
-    #[error(transparent)]
-    Encoder(#[from] EncoderError),
-    #[error("field `{0}` is missing (needed by {1})")]
-    Missing(&'static str, &'static str),
-}
-
-/// Where the fields HWM reads sit in the env's spaces, looked up by name once.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Layout {
-    pub alert: Option<usize>,
-    pub semantic: usize,
-    pub reach: usize,
-    pub contact_moving: usize,
-    pub d_obs: usize,
-    pub num_actions: usize,
-    pub d_action: usize,
-    pub d_goal: usize,
-}
-
-impl Layout {
-    fn find(cfg: &HwmConfig, spaces: &Spaces) -> Result<Self, HwmError> {
-        let info =
-            |name: &'static str, needed: bool, by: &'static str| match spaces.info.index_of(name) {
-                Some(i) => Ok(i),
-                None if !needed => Ok(usize::MAX),
-                None => Err(HwmError::Missing(name, by)),
-            };
-        let obs_len = |name: &'static str| {
-            spaces
-                .obs
-                .field(name)
-                .map(|f| f.len())
-                .ok_or(HwmError::Missing(name, "the encoder"))
-        };
-        Ok(Self {
-            alert: spaces.obs.index_of("alert"),
-            semantic: info("semantic", cfg.global_model, "the semantic head")?,
-            reach: info("reach", cfg.local_model, "the feasibility head")?,
-            contact_moving: info("contact_moving", cfg.local_model, "the risk label")?,
-            d_obs: info("d_obs", cfg.local_model, "the risk label")?,
-            num_actions: spaces.num_actions(),
-            d_action: obs_len("prev_action")?,
-            d_goal: obs_len("goal")?,
-        })
-    }
-}
-
 #[derive(Module, Debug)]
 pub struct HwmAgent {
-    encoder: Encoder,
-    global: Option<GlobalModel>,
-    local: Option<LocalModel>,
-    high: Option<HighHead>,
-    low: LowHead,
+    pub encoder: Encoder,
+    pub global: Option<GlobalModel>,
+    pub local: Option<LocalModel>,
+    pub high: Option<HighHead>,
+    pub low: LowHead,
     #[module(skip)]
     cfg: HwmConfig,
     #[module(skip)]
@@ -107,6 +60,14 @@ struct GraphBatch {
     node_mask: Tensor<2>,
     candidates: Tensor<2>,
     direction: Tensor<2, Int>,
+}
+
+/// A shorter-lived handle on the sampling RNG, so `act` can sample twice.
+fn reborrow<'a>(rng: &'a mut Option<&mut dyn rand::RngCore>) -> Option<&'a mut dyn rand::RngCore> {
+    match rng {
+        Some(r) => Some(&mut **r),
+        None => None,
+    }
 }
 
 fn f32s(batch: &ObsBatch, i: usize) -> Vec<f32> {
@@ -168,6 +129,12 @@ impl HwmAgent {
         &self.cfg
     }
 
+    /// The same weights with eq. 7 switched off (S = Q_h), for ablation comparisons.
+    pub fn without_safety_aggregation(mut self) -> Self {
+        self.cfg.safety_aggregation = false;
+        self
+    }
+
     fn dz(&self) -> usize {
         self.encoder.hidden()
     }
@@ -184,6 +151,10 @@ impl HwmAgent {
         self.extras_space()
             .index_of(name)
             .expect("extras field of this agent")
+    }
+
+    fn put(&self, extras: &mut ObsBatch, name: &str, values: Vec<f32>) {
+        extras.fields[self.extra(name)] = Buffer::F32(values);
     }
 
     fn label(&self, name: &str) -> usize {
@@ -378,19 +349,16 @@ impl Agent for HwmAgent {
         };
         let fields = self.encoder.fields().clone();
         let mut extras = ObsBatch::zeros(&self.extras_space(), rows);
-        let mut put = |name: &str, values: Vec<f32>| {
-            extras.fields[self.extra(name)] = Buffer::F32(values);
-        };
         let h0: Vec<f32> = memory.envs.iter().flat_map(|s| s.hidden.clone()).collect();
         let window: Vec<f32> = memory.envs.iter().flat_map(|s| s.window.clone()).collect();
-        put("h0", h0.clone());
-        put("window", window.clone());
+        self.put(&mut extras, "h0", h0.clone());
+        self.put(&mut extras, "window", window.clone());
 
         let visual = self.encoder.visual(obs, &device);
         let x = self.encoder.step_input(visual.clone(), obs, &device);
         let h = self.encoder.cell.forward(x, tensor2(h0, rows, dz, &device));
         let z = to_vec2(h.clone());
-        put("z", z.clone());
+        self.put(&mut extras, "z", z.clone());
         let prev_action = field_tensor(obs, fields.prev_action, 1.0, &device);
         let prev_v = to_vec2(prev_action.clone());
         let local = self.local.as_ref().map(|lm| {
@@ -430,8 +398,8 @@ impl Agent for HwmAgent {
         }
         let alpha: Vec<f32> = memory.envs.iter().map(|s| s.weights.alpha).collect();
         let beta: Vec<f32> = memory.envs.iter().map(|s| s.weights.beta).collect();
-        put("alpha", alpha.clone());
-        put("beta", beta.clone());
+        self.put(&mut extras, "alpha", alpha.clone());
+        self.put(&mut extras, "beta", beta.clone());
 
         let pose = f32s(obs, fields.pose);
         let goal = f32s(obs, fields.goal);
@@ -476,12 +444,11 @@ impl Agent for HwmAgent {
                     .flat_map(|p| f(p).clone())
                     .collect::<Vec<f32>>()
             };
-            put("nodes", cat(|p| &p.features));
-            put("adj", cat(|p| &p.adjacency));
-            put("node_mask", cat(|p| &p.node_mask));
-            put("cand_mask", cat(|p| &p.candidate_mask));
-            put("node_dir", cat(|p| &p.direction));
-            drop(put);
+            self.put(&mut extras, "nodes", cat(|p| &p.features));
+            self.put(&mut extras, "adj", cat(|p| &p.adjacency));
+            self.put(&mut extras, "node_mask", cat(|p| &p.node_mask));
+            self.put(&mut extras, "cand_mask", cat(|p| &p.candidate_mask));
+            self.put(&mut extras, "node_dir", cat(|p| &p.direction));
             let g = self.graph_batch(&extras, rows, &device);
             let out = self
                 .high_forward(
@@ -494,7 +461,7 @@ impl Agent for HwmAgent {
                 )
                 .expect("global model and high head");
             let logits = to_vec2(out.logits.clone());
-            let (pick, _) = choose(&logits, n, rng.as_deref_mut());
+            let (pick, _) = choose(&logits, n, reborrow(&mut rng));
             let q_h = to_vec2(out.q_h);
             let node_risk = out.risk.map(to_vec2);
             let node_feas = out.feasibility.map(to_vec2);
@@ -503,16 +470,24 @@ impl Agent for HwmAgent {
                 let graph = st.graph.as_ref().expect("global model keeps a graph");
                 let (pos, heading) = ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
                 let (d, b) = graph.relative(st.subgoal.min(graph.nodes.len() - 1), pos, heading);
-                let blocked = dir_at(&feas_dirs, e, directions::nearest(b))
-                    < self.cfg.blocked_below
-                    && feas_dirs.is_some();
-                let need = st.since_high >= self.cfg.high_period
-                    || !graph.is_candidate(st.subgoal)
-                    || d < self.cfg.reach_radius
-                    || blocked;
+                let need = needs_decision(
+                    &self.cfg,
+                    st.since_high,
+                    graph.is_candidate(st.subgoal),
+                    d,
+                    feas_dirs
+                        .as_ref()
+                        .map(|_| dir_at(&feas_dirs, e, directions::nearest(b))),
+                );
                 let old = st.subgoal;
                 if need {
-                    st.subgoal = pick[e];
+                    // Sampling's last-bucket fallback could land on a padded node; the goal
+                    // node is always a candidate.
+                    st.subgoal = if graph.is_candidate(pick[e]) {
+                        pick[e]
+                    } else {
+                        0
+                    };
                     st.since_high = 0;
                 }
                 st.since_high += 1;
@@ -544,7 +519,6 @@ impl Agent for HwmAgent {
             act.value = to_vec(out.value);
             heads.push(act);
         } else {
-            drop(put);
             for e in 0..rows {
                 let (d, c, s) = (goal[e * dg], goal[e * dg + 1], goal[e * dg + 2]);
                 subgoals.push(Subgoal {
@@ -572,7 +546,7 @@ impl Agent for HwmAgent {
         let (action, log_prob) = choose(
             &to_vec2(logits),
             self.layout.num_actions,
-            rng.as_deref_mut(),
+            reborrow(&mut rng),
         );
         heads.push(HeadAct {
             acted: vec![true; rows],
@@ -635,48 +609,29 @@ impl Agent for HwmAgent {
         if !self.cfg.local_model {
             return out;
         }
-        let (k, dz) = (self.cfg.horizon, self.dz());
-        let (ri, rm, lt, lm) = (
-            self.label("risk"),
-            self.label("risk_mask"),
-            self.label("latent_target"),
-            self.label("latent_mask"),
-        );
-        let zi = self.extra("z");
-        let contact: Vec<Vec<f32>> = r
+        let tau = self.cfg.tau_d;
+        let danger: Vec<Vec<bool>> = r
             .info
             .iter()
-            .map(|b| f32s(b, self.layout.contact_moving))
+            .map(|b| {
+                let (c, d) = (
+                    f32s(b, self.layout.contact_moving),
+                    f32s(b, self.layout.d_obs),
+                );
+                c.iter()
+                    .zip(&d)
+                    .map(|(&c, &d)| c > 0.5 || d < tau)
+                    .collect()
+            })
             .collect();
-        let d_obs: Vec<Vec<f32>> = r.info.iter().map(|b| f32s(b, self.layout.d_obs)).collect();
+        let zi = self.extra("z");
         let zs: Vec<Vec<f32>> = r.extras.iter().map(|b| f32s(b, zi)).collect();
-        for t in 0..r.steps {
-            let mut risk = vec![0.0; r.envs];
-            let mut risk_mask = vec![0.0; r.envs];
-            let mut target = vec![0.0; r.envs * k * dz];
-            let mut tmask = vec![0.0; r.envs * k];
-            for e in 0..r.envs {
-                let starts: Vec<bool> = r.episode_start.iter().map(|s| s[e]).collect();
-                let danger: Vec<bool> = (0..r.steps)
-                    .map(|j| contact[j][e] > 0.5 || d_obs[j][e] < self.cfg.tau_d)
-                    .collect();
-                if let Some(y) = risk_label(&danger, &starts, t, k) {
-                    risk[e] = y as u8 as f32;
-                    risk_mask[e] = 1.0;
-                }
-                for (i, ok) in future_mask(&starts, t, k).into_iter().enumerate() {
-                    if ok {
-                        let src = &zs[t + i + 1][e * dz..(e + 1) * dz];
-                        target[(e * k + i) * dz..(e * k + i + 1) * dz].copy_from_slice(src);
-                        tmask[e * k + i] = 1.0;
-                    }
-                }
-            }
-            let b = &mut out[t];
-            b.fields[ri] = Buffer::F32(risk);
-            b.fields[rm] = Buffer::F32(risk_mask);
-            b.fields[lt] = Buffer::F32(target);
-            b.fields[lm] = Buffer::F32(tmask);
+        let labels = rollout_labels(r.episode_start, &danger, &zs, self.dz(), self.cfg.horizon);
+        for (b, l) in out.iter_mut().zip(labels) {
+            b.fields[self.label("risk")] = Buffer::F32(l.risk);
+            b.fields[self.label("risk_mask")] = Buffer::F32(l.risk_mask);
+            b.fields[self.label("latent_target")] = Buffer::F32(l.latent_target);
+            b.fields[self.label("latent_mask")] = Buffer::F32(l.latent_mask);
         }
         out
     }
@@ -706,6 +661,7 @@ impl Agent for HwmAgent {
 
         if let (Some(global), Some(_)) = (&self.global, &self.high) {
             let (c, grid) = (self.cfg.num_categories, self.cfg.sem_grid);
+            // The env's `semantic` info of the step supervises the step's observation.
             let sem = batch.info.fields[self.layout.semantic].to_f32();
             let (hh, ww) = (fields.height, fields.width);
             let classes: Vec<usize> = sem

@@ -2,6 +2,10 @@
 //! `[B, N, F]` node features with an adjacency mask `[B, N, N]`:
 //! e_ij = LeakyReLU(aᵀ[W h_i ‖ W h_j]) for j ∈ N(i) ∪ {i}, α_ij = softmax_j(e_ij),
 //! h'_i = Σ_j α_ij W h_j, with ELU between the layers.
+//!
+//! `adj` holds edge weights w_ij ∈ (0, 1] (0: no edge); they enter as the attention bias
+//! ln w_ij, i.e. α_ij ∝ w_ij exp(e_ij), so less passable edges carry less attention. With
+//! unit weights this is exactly the original GAT.
 
 use burn::module::Param;
 use burn::prelude::*;
@@ -33,8 +37,8 @@ impl GatLayer {
         }
     }
 
-    /// `x` [B, N, F_in], `adj` [B, N, N] with 1.0 where j is a neighbour of i (the diagonal is
-    /// added here). Returns [B, N, F_out].
+    /// `x` [B, N, F_in], `adj` [B, N, N] with w_ij > 0 where j is a neighbour of i (the
+    /// diagonal, weight 1, is added here). Returns [B, N, F_out].
     pub fn forward(&self, x: Tensor<3>, adj: Tensor<3>) -> Tensor<3> {
         let [b, n, _] = x.dims();
         let wh = x.matmul(self.weight.val().unsqueeze::<3>().repeat_dim(0, b));
@@ -47,8 +51,9 @@ impl GatLayer {
             .matmul(self.a_dst.val().unsqueeze::<3>().repeat_dim(0, b)); // [B,N,1]
         let e = leaky_relu(src + dst.swap_dims(1, 2), NEGATIVE_SLOPE); // [B,N,N]
         let eye: Tensor<3> = Tensor::<2>::eye(n, &e.device()).unsqueeze::<3>();
-        let allowed = (adj + eye).greater_elem(0.0);
-        let e = e.mask_fill(allowed.bool_not(), -1e9);
+        let weights = adj + eye;
+        let allowed = weights.clone().greater_elem(0.0);
+        let e = (e + weights.clamp_min(1e-6).log()).mask_fill(allowed.bool_not(), -1e9);
         let alpha = softmax(e, 2);
         let out = alpha.matmul(wh);
         debug_assert_eq!(out.dims(), [b, n, d]);

@@ -5,8 +5,10 @@
 //! explored node proposes frontier nodes `d_node` away in the 8 fixed directions whose predicted
 //! feasibility exceeds ½ (all 8 without a local model). A frontier the robot comes within
 //! `d_node / 2` of becomes explored. Edges are passable links: the robot's own moves between
-//! explored nodes, explored → proposed frontier, and goal ↔ current node; their weight is
-//! exp(−distance) × traversability, and an edge whose weight is 0 is not passable.
+//! explored nodes (weight exp(−distance)) and explored → proposed frontier (weight
+//! exp(−d_node) × predicted feasibility), plus a virtual goal ↔ current-node edge of weight 1
+//! so the goal's features reach the graph; a weight of 0 means not passable. The GAT uses the
+//! weights as attention biases (gat.rs).
 
 use serde::{Deserialize, Serialize};
 
@@ -163,8 +165,7 @@ impl TopoGraph {
         }
         self.current = Some(here);
         self.edges.retain(|&(a, b, _)| a != 0 && b != 0);
-        let w = (-dist(s.goal, s.pos)).exp();
-        self.link(0, here, w);
+        self.link(0, here, 1.0);
     }
 
     fn propose_frontiers(&mut self, from: usize, s: &Sighting) {
@@ -212,7 +213,7 @@ pub fn node_feature_len(d_latent: usize, categories: usize) -> usize {
     d_latent + categories + 10
 }
 
-/// The graph padded to `max_nodes` for the network: features `[N * F]`, adjacency `[N * N]`,
+/// The graph padded to `max_nodes` for the network: features `[N * F]`, edge weights `[N * N]`,
 /// node mask, candidate mask and each node's nearest direction, all flat f32 rows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Padded {
@@ -261,8 +262,8 @@ impl TopoGraph {
         }
         for &(a, b, w) in &self.edges {
             if w > 0.0 {
-                p.adjacency[a * n + b] = 1.0;
-                p.adjacency[b * n + a] = 1.0;
+                p.adjacency[a * n + b] = w;
+                p.adjacency[b * n + a] = w;
             }
         }
         p

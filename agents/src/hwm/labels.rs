@@ -35,6 +35,54 @@ pub fn future_mask(starts: &[bool], t: usize, horizon: usize) -> Vec<bool> {
         .collect()
 }
 
+/// One step's labels for every env, flat rows in env order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepLabels {
+    pub risk: Vec<f32>,
+    pub risk_mask: Vec<f32>,
+    /// z_{t+1:t+K}: `[envs * K * d]`, and its mask `[envs * K]`.
+    pub latent_target: Vec<f32>,
+    pub latent_mask: Vec<f32>,
+}
+
+/// Risk and latent-prediction labels of a rollout from `[steps][envs]` episode starts and
+/// dangers, and the stored latents `[steps][envs * d]`.
+pub fn rollout_labels(
+    starts: &[Vec<bool>],
+    danger: &[Vec<bool>],
+    latents: &[Vec<f32>],
+    d: usize,
+    horizon: usize,
+) -> Vec<StepLabels> {
+    let (steps, envs, k) = (starts.len(), starts.first().map_or(0, Vec::len), horizon);
+    let column = |grid: &[Vec<bool>], e: usize| grid.iter().map(|row| row[e]).collect::<Vec<_>>();
+    let mut out: Vec<StepLabels> = (0..steps)
+        .map(|_| StepLabels {
+            risk: vec![0.0; envs],
+            risk_mask: vec![0.0; envs],
+            latent_target: vec![0.0; envs * k * d],
+            latent_mask: vec![0.0; envs * k],
+        })
+        .collect();
+    for e in 0..envs {
+        let (s, dg) = (column(starts, e), column(danger, e));
+        for (t, l) in out.iter_mut().enumerate() {
+            if let Some(y) = risk_label(&dg, &s, t, k) {
+                l.risk[e] = y as u8 as f32;
+                l.risk_mask[e] = 1.0;
+            }
+            for (i, ok) in future_mask(&s, t, k).into_iter().enumerate() {
+                if ok {
+                    let src = &latents[t + i + 1][e * d..(e + 1) * d];
+                    l.latent_target[(e * k + i) * d..(e * k + i + 1) * d].copy_from_slice(src);
+                    l.latent_mask[e * k + i] = 1.0;
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -57,5 +105,23 @@ mod tests {
         assert_eq!(future_mask(&s, 0, 3), vec![true, false, false]);
         assert_eq!(future_mask(&s, 1, 3), vec![false, false, false]);
         assert_eq!(future_mask(&[false; 3], 1, 2), vec![true, false]);
+    }
+
+    #[test]
+    fn rollout_labels_copy_future_latents() {
+        // Two envs, three steps, latents of width 1 equal to 10·t + env.
+        let starts = vec![vec![true, true], vec![false, true], vec![false, false]];
+        let danger = vec![vec![false; 2], vec![false; 2], vec![true, false]];
+        let z: Vec<Vec<f32>> = (0..3)
+            .map(|t| vec![10.0 * t as f32, 10.0 * t as f32 + 1.0])
+            .collect();
+        let l = rollout_labels(&starts, &danger, &z, 1, 2);
+        assert_eq!(l[0].latent_target, [10.0, 20.0, 0.0, 0.0]);
+        assert_eq!(l[0].latent_mask, [1.0, 1.0, 0.0, 0.0]);
+        assert_eq!(l[0].risk, [0.0, 0.0]);
+        assert_eq!(l[1].risk, [1.0, 0.0]);
+        assert_eq!(l[1].risk_mask, [1.0, 1.0]);
+        // Step 2: env 0 sees its danger; env 1 runs off the rollout unlabelled.
+        assert_eq!(l[2].risk_mask, [1.0, 0.0]);
     }
 }

@@ -28,7 +28,7 @@ pub fn accuracy_auc(p: &[f32], y: &[f32], mask: &[f32]) -> (f64, f64) {
     }
     let correct = rows.iter().filter(|&&(p, y)| (p > 0.5) == y).count();
     let acc = correct as f64 / rows.len() as f64;
-    let (pos, neg): (Vec<_>, Vec<_>) = rows.iter().partition(|r| r.1);
+    let (pos, neg): (Vec<&(f32, bool)>, Vec<_>) = rows.iter().partition(|r| r.1);
     if pos.is_empty() || neg.is_empty() {
         return (acc, 0.5);
     }

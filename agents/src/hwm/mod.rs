@@ -10,11 +10,13 @@ pub mod gat;
 pub mod global_model;
 pub mod graph;
 pub mod labels;
+pub mod layout;
 pub mod local_model;
 pub mod losses;
 pub mod memory;
 pub mod policy;
 pub mod safety;
+pub mod synthetic;
 pub mod trace;
 
 pub use agent::{HwmAgent, HwmError};

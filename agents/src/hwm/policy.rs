@@ -5,6 +5,7 @@
 
 use burn::prelude::*;
 
+use super::config::HwmConfig;
 use crate::init::{POLICY_GAIN, VALUE_GAIN};
 use crate::mlp::{Activation, Mlp};
 
@@ -91,5 +92,37 @@ impl LowHead {
             self.policy.forward(x.clone()),
             self.value.forward(x).squeeze_dim::<1>(1),
         )
+    }
+}
+
+/// Whether the high level picks a new sub-goal: every `high_period` steps, or when the current
+/// one is no longer a candidate, is reached, or is blocked (its direction's predicted
+/// feasibility, when there is a local model, is below `blocked_below`).
+pub fn needs_decision(
+    cfg: &HwmConfig,
+    since: usize,
+    candidate: bool,
+    dist: f32,
+    feasibility: Option<f32>,
+) -> bool {
+    since >= cfg.high_period
+        || !candidate
+        || dist < cfg.reach_radius
+        || feasibility.is_some_and(|f| f < cfg.blocked_below)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decides_on_period_reach_block_or_loss() {
+        let cfg = HwmConfig::default();
+        assert!(!needs_decision(&cfg, 1, true, 3.0, Some(0.9)));
+        assert!(!needs_decision(&cfg, 1, true, 3.0, None));
+        assert!(needs_decision(&cfg, cfg.high_period, true, 3.0, None));
+        assert!(needs_decision(&cfg, 1, false, 3.0, None));
+        assert!(needs_decision(&cfg, 1, true, 0.1, None));
+        assert!(needs_decision(&cfg, 1, true, 3.0, Some(0.05)));
     }
 }

@@ -75,6 +75,20 @@ mod tests {
     use super::*;
 
     #[test]
+    fn eq_7_on_numbers() {
+        let d = Device::flex();
+        let t = |v: [f32; 2]| Tensor::<2>::from_floats([v], &d);
+        let s = aggregate(
+            t([1.0, 2.0]),
+            t([0.5, 0.0]),
+            t([0.0, 1.0]),
+            Tensor::from_floats([2.0], &d),
+            Tensor::from_floats([3.0], &d),
+        );
+        assert_eq!(crate::tensor::to_vec2(s), vec![0.0, 5.0]);
+    }
+
+    #[test]
     fn surprise_raises_alpha_lowers_beta_within_range() {
         let cfg = HwmConfig::default();
         let mut w = AdaptiveWeights::new(&cfg);

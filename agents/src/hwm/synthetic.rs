@@ -1,0 +1,192 @@
+//! A tiny synthetic navigation rollout with the nav env's field names, for tests and examples:
+//! the robot drives straight along x; every 7th step is a moving-obstacle contact.
+
+use hwmrl_envs::{gather_rows, ActionSpace, Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
+use rand::SeedableRng;
+
+use crate::agent::{ActMode, Agent, RolloutView, TrainBatch};
+use crate::spaces::Spaces;
+
+pub fn spaces(side: usize) -> Spaces {
+    let f = |n: &str, s: &[usize], d| FieldSpec::new(n, s, d);
+    Spaces {
+        obs: ObsSpace::new(vec![
+            f("rgb", &[3, side, side], DType::U8),
+            f("depth", &[1, side, side], DType::U16),
+            f("pose", &[3], DType::F32),
+            f("prev_action", &[4], DType::F32),
+            f("goal", &[3], DType::F32),
+            f("alert", &[1], DType::F32),
+            f("obstacles", &[2, 5], DType::F32),
+        ]),
+        action: ActionSpace::Discrete(4),
+        info: ObsSpace::new(vec![
+            f("semantic", &[side, side], DType::U8),
+            f("contact_moving", &[1], DType::F32),
+            f("contact_static", &[1], DType::F32),
+            f("d_obs", &[1], DType::F32),
+            f("reach", &[8], DType::F32),
+            f("geo_dist", &[1], DType::F32),
+        ]),
+    }
+}
+
+fn set(batch: &mut ObsBatch, space: &ObsSpace, name: &str, row: usize, values: &[f32]) {
+    let i = space.index_of(name).expect("synthetic field");
+    let n = batch.row_lens[i];
+    match &mut batch.fields[i] {
+        Buffer::F32(v) => v[row * n..(row + 1) * n].copy_from_slice(values),
+        Buffer::U8(v) => v[row * n..(row + 1) * n]
+            .iter_mut()
+            .zip(values.iter().cycle())
+            .for_each(|(d, &s)| *d = s as u8),
+        Buffer::U16(v) => v[row * n..(row + 1) * n]
+            .iter_mut()
+            .zip(values.iter().cycle())
+            .for_each(|(d, &s)| *d = s as u16),
+    }
+}
+
+/// Observation and info of every env at step `t`.
+pub fn step(spaces: &Spaces, envs: usize, t: usize) -> (ObsBatch, ObsBatch) {
+    let (mut obs, mut info) = (
+        ObsBatch::zeros(&spaces.obs, envs),
+        ObsBatch::zeros(&spaces.info, envs),
+    );
+    for e in 0..envs {
+        let x = 0.3 * t as f32 + e as f32;
+        let shade = ((t * 37 + e * 11) % 255) as f32;
+        set(
+            &mut obs,
+            &spaces.obs,
+            "rgb",
+            e,
+            &[shade, 255.0 - shade, 40.0],
+        );
+        set(
+            &mut obs,
+            &spaces.obs,
+            "depth",
+            e,
+            &[(t * 900 % 65535) as f32, 30000.0],
+        );
+        set(
+            &mut obs,
+            &spaces.obs,
+            "pose",
+            e,
+            &[x, 0.1 * e as f32, 0.05 * t as f32],
+        );
+        let mut prev = [0.0; 4];
+        prev[(t + e) % 4] = 1.0;
+        set(&mut obs, &spaces.obs, "prev_action", e, &prev);
+        set(
+            &mut obs,
+            &spaces.obs,
+            "goal",
+            e,
+            &[5.0 - 0.1 * t as f32, 0.8, 0.6],
+        );
+        set(
+            &mut obs,
+            &spaces.obs,
+            "alert",
+            e,
+            &[t.is_multiple_of(5) as u8 as f32],
+        );
+        set(
+            &mut info,
+            &spaces.info,
+            "semantic",
+            e,
+            &[(t % 3) as f32, 1.0, 2.0, 7.0],
+        );
+        let contact = (t + e) % 7 == 6;
+        set(
+            &mut info,
+            &spaces.info,
+            "contact_moving",
+            e,
+            &[contact as u8 as f32],
+        );
+        set(
+            &mut info,
+            &spaces.info,
+            "d_obs",
+            e,
+            &[if contact { 0.1 } else { 2.0 }],
+        );
+        let reach: Vec<f32> = (0..8)
+            .map(|k| !(k + t).is_multiple_of(3) as u8 as f32)
+            .collect();
+        set(&mut info, &spaces.info, "reach", e, &reach);
+    }
+    (obs, info)
+}
+
+/// A rollout of `steps` × `envs` (episodes restart every `episode` steps) as one TrainBatch
+/// of whole env sequences, with the agent's labels.
+pub fn train_batch<A: Agent>(
+    agent: &A,
+    spaces: &Spaces,
+    steps: usize,
+    envs: usize,
+    episode: usize,
+) -> TrainBatch {
+    rollout(agent, spaces, steps, envs, episode).0
+}
+
+/// As [`train_batch`], plus each head's log-probabilities as `act` stored them (time-major),
+/// to check that `evaluate` reproduces them.
+pub fn rollout<A: Agent>(
+    agent: &A,
+    spaces: &Spaces,
+    steps: usize,
+    envs: usize,
+    episode: usize,
+) -> (TrainBatch, Vec<Vec<f32>>) {
+    let mut rng = rand_chacha_free_rng();
+    let mut memory = agent.new_memory(envs);
+    let (mut obs, mut info, mut extras, mut starts) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut actions: Vec<Vec<Vec<usize>>> = vec![Vec::new(); agent.heads().len()];
+    let mut log_probs: Vec<Vec<f32>> = vec![Vec::new(); agent.heads().len()];
+    for t in 0..steps {
+        let (o, i) = step(spaces, envs, t);
+        let s = vec![t % episode == 0; envs];
+        let act = agent.act(&o, &s, &mut memory, ActMode::Sample(&mut rng));
+        for (h, a) in act.heads.iter().enumerate() {
+            actions[h].push(a.action.clone());
+            log_probs[h].extend_from_slice(&a.log_prob);
+        }
+        obs.push(o);
+        info.push(i);
+        extras.push(act.extras);
+        starts.push(s);
+    }
+    let labels = agent.build_labels(&RolloutView {
+        steps,
+        envs,
+        info: &info,
+        extras: &extras,
+        episode_start: &starts,
+    });
+    let rows = || (0..steps).flat_map(move |t| (0..envs).map(move |e| (t, e)));
+    let gather = |b: &[ObsBatch]| gather_rows(b, rows().collect::<Vec<_>>().into_iter());
+    let batch = TrainBatch {
+        seq_len: steps,
+        batch: envs,
+        obs: gather(&obs),
+        info: gather(&info),
+        extras: gather(&extras),
+        labels: gather(&labels),
+        episode_start: starts.concat(),
+        actions: actions.into_iter().map(|a| a.concat()).collect(),
+    };
+    (batch, log_probs)
+}
+
+/// A seeded RNG from `rand` itself (rand_chacha is only a dev-dependency).
+fn rand_chacha_free_rng() -> rand::rngs::StdRng {
+    rand::rngs::StdRng::seed_from_u64(7)
+}

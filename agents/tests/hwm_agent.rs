@@ -1,0 +1,317 @@
+//! HWM and the end-to-end PPO baseline on a tiny synthetic navigation rollout.
+
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::optim::GradientsParams;
+use burn::prelude::*;
+use hwmrl_agents::hwm::synthetic::{self, rollout, train_batch};
+use hwmrl_agents::hwm::{read_jsonl, write_jsonl, HwmAgent, HwmConfig};
+use hwmrl_agents::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
+use hwmrl_agents::tensor::to_vec;
+use hwmrl_agents::{ActMode, Agent, AgentConfig, Evaluation, Spaces};
+
+const SIDE: usize = 32;
+
+fn small() -> HwmConfig {
+    let mut c = HwmConfig::default();
+    c.encoder.hidden = 16;
+    c.encoder.mlp = 32;
+    c.encoder.embed = 8;
+    c.max_nodes = 12;
+    c.gat_hidden = 16;
+    c.gat_out = 16;
+    c.local_hidden = 16;
+    c.high_period = 3;
+    c
+}
+
+fn agent(cfg: &HwmConfig, device: &Device) -> (HwmAgent, Spaces) {
+    let spaces = synthetic::spaces(SIDE);
+    (
+        HwmAgent::new(cfg, &spaces, device).expect("agent fits"),
+        spaces,
+    )
+}
+
+fn loss<'a>(eval: &'a Evaluation, name: &str) -> &'a Tensor<1> {
+    &eval
+        .aux_losses
+        .iter()
+        .find(|(n, _)| *n == name)
+        .expect(name)
+        .1
+}
+
+/// Σ|grad| over a module's parameters (0 when none has a gradient).
+struct Moved<'a> {
+    grads: &'a GradientsParams,
+    total: f64,
+}
+
+impl ModuleVisitor for Moved<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(g) = self.grads.get::<D>(param.id) {
+            self.total += to_vec(g.abs().sum())[0] as f64;
+        }
+    }
+}
+
+fn moved<M: Module>(m: &M, grads: &GradientsParams) -> bool {
+    let mut v = Moved { grads, total: 0.0 };
+    m.visit(&mut v);
+    v.total > 0.0
+}
+
+#[test]
+fn act_build_labels_evaluate_end_to_end() {
+    let device = Device::flex();
+    let (a, spaces) = agent(&small(), &device);
+    let (steps, envs) = (6, 2);
+    let batch = train_batch(&a, &spaces, steps, envs, 4);
+    assert_eq!(batch.actions.len(), 2);
+    assert_eq!(batch.labels.batch, steps * envs);
+    let eval = a.evaluate(&batch);
+    assert_eq!(eval.heads.len(), 2);
+    for h in &eval.heads {
+        assert_eq!(h.log_prob.dims(), [steps * envs]);
+        assert_eq!(h.value.dims(), [steps * envs]);
+        assert!(to_vec(h.log_prob.clone())
+            .iter()
+            .all(|v| v.is_finite() && *v <= 0.0));
+    }
+    let names: Vec<&str> = eval.aux_losses.iter().map(|(n, _)| *n).collect();
+    assert_eq!(names, ["sem", "reach", "risk", "cons", "latent"]);
+    assert_eq!(names, a.aux_loss_names());
+    for (n, l) in &eval.aux_losses {
+        assert_eq!(l.dims(), [1], "{n}");
+        assert!(to_vec(l.clone())[0].is_finite(), "{n}");
+    }
+    let metrics: Vec<&str> = eval.aux_metrics.iter().map(|(n, _)| *n).collect();
+    assert_eq!(metrics, ["risk_acc", "risk_auc"]);
+}
+
+fn assert_close(a: &[f32], b: &[f32], what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}");
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!(
+            (x - y).abs() < 1e-3,
+            "{what} row {i}: act {x} vs evaluate {y}"
+        );
+    }
+}
+
+#[test]
+fn evaluate_reproduces_act_log_probs_across_resets() {
+    let device = Device::flex();
+    let (a, spaces) = agent(&small(), &device);
+    // 24 steps with resets every 10: the GRUs, windows and graphs restart mid-sequence.
+    let (batch, stored) = rollout(&a, &spaces, 24, 2, 10);
+    let eval = a.evaluate(&batch);
+    for (h, (head, lp)) in eval.heads.iter().zip(&stored).enumerate() {
+        assert_close(lp, &to_vec(head.log_prob.clone()), &format!("head {h}"));
+    }
+    let e2e_cfg = PpoE2eConfig {
+        encoder: small().encoder,
+    };
+    let e2e = PpoE2eAgent::new(&e2e_cfg, &spaces, &device).unwrap();
+    let (batch, stored) = rollout(&e2e, &spaces, 12, 2, 5);
+    let eval = e2e.evaluate(&batch);
+    assert_close(
+        &stored[0],
+        &to_vec(eval.heads[0].log_prob.clone()),
+        "ppo_e2e",
+    );
+}
+
+#[test]
+fn risk_labels_follow_eq_4_on_the_rollout() {
+    let device = Device::flex();
+    let (a, spaces) = agent(&small(), &device);
+    // Env 0 touches a moving obstacle at step 6 only; K = 5; one episode of 10 steps.
+    let batch = train_batch(&a, &spaces, 10, 1, 100);
+    let space = a.label_space();
+    let risk = batch.labels.fields[space.index_of("risk").unwrap()].to_f32();
+    let mask = batch.labels.fields[space.index_of("risk_mask").unwrap()].to_f32();
+    assert_eq!(risk, [0., 0., 1., 1., 1., 1., 1., 0., 0., 0.]);
+    assert_eq!(mask, [1., 1., 1., 1., 1., 1., 1., 0., 0., 0.]);
+    let lm = batch.labels.fields[space.index_of("latent_mask").unwrap()].to_f32();
+    // Step 6 has targets 7, 8, 9 and nothing past the rollout's end.
+    assert_eq!(&lm[6 * 5..7 * 5], &[1., 1., 1., 0., 0.]);
+}
+
+#[test]
+fn each_loss_moves_only_its_parameters() {
+    let device = Device::flex().autodiff();
+    let (a, spaces) = agent(&small(), &device);
+    let batch = train_batch(&a, &spaces, 5, 2, 100);
+    let grads = |t: &Tensor<1>| GradientsParams::from_grads(t.clone().sum().backward(), &a);
+    let (g, l, high, low) = (
+        a.global.as_ref().unwrap(),
+        a.local.as_ref().unwrap(),
+        a.high.as_ref().unwrap(),
+        &a.low,
+    );
+
+    let eval = a.evaluate(&batch);
+    let gr = grads(loss(&eval, "sem"));
+    assert!(moved(&g.semantic, &gr) && moved(&a.encoder, &gr));
+    assert!(!moved(high, &gr) && !moved(l, &gr) && !moved(low, &gr) && !moved(&g.gat, &gr));
+
+    for name in ["risk", "reach", "latent"] {
+        let eval = a.evaluate(&batch);
+        let gr = grads(loss(&eval, name));
+        assert!(moved(l, &gr) && moved(&a.encoder, &gr), "{name}");
+        assert!(
+            !moved(high, &gr) && !moved(g, &gr) && !moved(low, &gr),
+            "{name}"
+        );
+    }
+
+    let eval = a.evaluate(&batch);
+    let gr = grads(loss(&eval, "cons"));
+    assert!(moved(low, &gr) && moved(&a.encoder, &gr));
+    assert!(!moved(high, &gr) && !moved(l, &gr) && !moved(g, &gr));
+
+    // The high-level PPO term trains Q_h and the GAT, not the local model (r̂, q̂ detached).
+    let eval = a.evaluate(&batch);
+    let gr = grads(&eval.heads[0].log_prob);
+    assert!(moved(high, &gr) && moved(&g.gat, &gr));
+    assert!(!moved(l, &gr) && !moved(low, &gr));
+}
+
+#[test]
+fn every_ablation_changes_the_computation() {
+    let device = Device::flex();
+    let full_cfg = small();
+    let (full, spaces) = agent(&full_cfg, &device);
+
+    let no_global = HwmConfig {
+        global_model: false,
+        ..small()
+    };
+    let (g, _) = agent(&no_global, &device);
+    assert!(g.global.is_none() && g.high.is_none());
+    assert_eq!(g.heads().len(), 1);
+    assert!(!g.aux_loss_names().contains(&"sem"));
+    assert!(g.num_params() < full.num_params());
+    let eval = g.evaluate(&train_batch(&g, &spaces, 4, 2, 100));
+    assert_eq!(eval.heads.len(), 1);
+
+    let no_local = HwmConfig {
+        local_model: false,
+        ..small()
+    };
+    let (l, _) = agent(&no_local, &device);
+    assert!(l.local.is_none());
+    assert_eq!(l.aux_loss_names(), ["sem", "cons"]);
+    assert!(l.num_params() < full.num_params());
+    let eval = l.evaluate(&train_batch(&l, &spaces, 4, 2, 100));
+    assert_eq!(eval.aux_losses.len(), 2);
+    assert!(eval.aux_metrics.is_empty());
+
+    // Same weights, eq. 7 off: the high-level logits (hence log-probs) change.
+    // Ten steps (2.7 m) leave several explored nodes to choose among.
+    let batch = train_batch(&full, &spaces, 10, 2, 100);
+    let plain = full.clone().without_safety_aggregation();
+    let a = to_vec(full.evaluate(&batch).heads[0].log_prob.clone());
+    let b = to_vec(plain.evaluate(&batch).heads[0].log_prob.clone());
+    assert!(a.iter().zip(&b).any(|(x, y)| (x - y).abs() > 1e-6));
+    let low_a = to_vec(full.evaluate(&batch).heads[1].log_prob.clone());
+    let low_b = to_vec(plain.evaluate(&batch).heads[1].log_prob.clone());
+    assert_eq!(low_a, low_b);
+}
+
+#[test]
+fn trace_and_diagnostics_round_trip() {
+    let device = Device::flex();
+    let (a, spaces) = agent(&small(), &device);
+    let mut memory = a.new_memory(2);
+    let mut trace = Vec::new();
+    let mut prev: Vec<usize> = Vec::new();
+    for t in 0..4 {
+        let (obs, _) = synthetic::step(&spaces, 2, t);
+        let act = a.act(&obs, &[t == 0; 2], &mut memory, ActMode::Greedy);
+        let names: Vec<&str> = act.diagnostics.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "alpha",
+                "beta",
+                "risk_pred",
+                "feasibility_pred",
+                "subgoal_switch"
+            ]
+        );
+        let high = &act.heads[0];
+        if t == 0 {
+            assert_eq!(high.acted, [true, true]);
+        }
+        for (e, &p) in prev.iter().enumerate() {
+            if !high.acted[e] {
+                assert_eq!(high.action[e], p, "keeps the previous sub-goal");
+            }
+        }
+        prev = high.action.clone();
+        trace.extend_from_slice(memory.last_trace());
+    }
+    assert_eq!(trace.len(), 8);
+    assert_eq!(trace[0].q_h.len(), 12);
+    assert_eq!(trace[0].risk_dirs.len(), 8);
+    let path = std::env::temp_dir().join(format!("hwm_trace_{}.jsonl", std::process::id()));
+    write_jsonl(std::fs::File::create(&path).unwrap(), &trace).unwrap();
+    let back = read_jsonl(std::io::BufReader::new(std::fs::File::open(&path).unwrap())).unwrap();
+    std::fs::remove_file(&path).ok();
+    assert_eq!(back, trace);
+    // Memory snapshots restore exactly.
+    let snap = hwmrl_agents::Memory::snapshot(&memory);
+    let mut other = a.new_memory(2);
+    hwmrl_agents::Memory::restore(&mut other, &snap).unwrap();
+    assert_eq!(other.envs, memory.envs);
+}
+
+#[test]
+fn ppo_e2e_runs_end_to_end_without_aux_losses() {
+    let device = Device::flex();
+    let spaces = synthetic::spaces(SIDE);
+    let mut cfg = PpoE2eConfig::default();
+    cfg.encoder.hidden = 16;
+    cfg.encoder.mlp = 32;
+    let a = PpoE2eAgent::new(&cfg, &spaces, &device).unwrap();
+    let batch = train_batch(&a, &spaces, 4, 2, 100);
+    let eval = a.evaluate(&batch);
+    assert_eq!(eval.heads.len(), 1);
+    assert_eq!(eval.heads[0].log_prob.dims(), [8]);
+    assert!(eval.aux_losses.is_empty());
+    let v = a.values(&synthetic::step(&spaces, 2, 0).0, &[1], &a.new_memory(2));
+    assert_eq!(v[0].len(), 1);
+}
+
+#[test]
+fn configs_parse_by_name() {
+    let hwm: AgentConfig =
+        serde_json::from_str(r#"{"name": "hwm", "local_model": false}"#).unwrap();
+    assert_eq!(hwm.name(), "hwm");
+    assert_eq!(hwm.aux_loss_names(), ["sem", "cons"]);
+    let e2e: AgentConfig =
+        serde_json::from_str(r#"{"name": "ppo_e2e", "encoder": {"backbone": "resnet18_trunc"}}"#)
+            .unwrap();
+    assert_eq!(e2e.name(), "ppo_e2e");
+    assert!(e2e.aux_loss_names().is_empty());
+    assert!(serde_json::from_str::<AgentConfig>(r#"{"name": "hwm", "typo": 1}"#).is_err());
+    let cfg = HwmConfig::default();
+    let back: HwmConfig = serde_json::from_str(&serde_json::to_string(&cfg).unwrap()).unwrap();
+    assert_eq!(back, cfg);
+}
+
+#[test]
+fn resnet_backbone_builds_and_acts() {
+    let device = Device::flex();
+    let spaces = synthetic::spaces(16);
+    let mut cfg = PpoE2eConfig::default();
+    cfg.encoder.backbone = hwmrl_agents::encoder::Backbone::Resnet18Trunc;
+    cfg.encoder.hidden = 8;
+    cfg.encoder.mlp = 16;
+    let a = PpoE2eAgent::new(&cfg, &spaces, &device).unwrap();
+    let (obs, _) = synthetic::step(&spaces, 1, 0);
+    let act = a.act(&obs, &[true], &mut a.new_memory(1), ActMode::Greedy);
+    assert_eq!(act.heads[0].action.len(), 1);
+}
