@@ -4,7 +4,7 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Advance, Curriculum, EnvConfig};
+use crate::config::{Curriculum, EnvConfig, Rule};
 
 /// Where training is in its curriculum (saved in checkpoints).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -28,10 +28,12 @@ impl CurriculumState {
         let stage = curriculum.stages.get(self.stage)?;
         self.stage_steps += steps;
         self.recent.extend(episodes.iter().copied());
-        let window = match stage.until {
-            Some(Advance::SuccessRate { window, .. } | Advance::MeanReturn { window, .. }) => {
-                window
-            }
+        let rule = stage
+            .until
+            .as_ref()
+            .and_then(|u| u.rule().map(|r| (r, u.window)));
+        let window = match rule {
+            Some((Rule::SuccessRate(_) | Rule::MeanReturn(_), w)) => w,
             _ => 0,
         };
         while self.recent.len() > window {
@@ -41,11 +43,11 @@ impl CurriculumState {
         let mean = |f: fn(&(f64, f64)) -> f64| {
             self.recent.iter().map(f).sum::<f64>() / self.recent.len() as f64
         };
-        let advance = match stage.until {
+        let advance = match rule {
             None => false,
-            Some(Advance::EnvSteps(n)) => self.stage_steps >= n,
-            Some(Advance::SuccessRate { threshold, .. }) => full && mean(|e| e.1) >= threshold,
-            Some(Advance::MeanReturn { threshold, .. }) => full && mean(|e| e.0) >= threshold,
+            Some((Rule::EnvSteps(n), _)) => self.stage_steps >= n,
+            Some((Rule::SuccessRate(t), _)) => full && mean(|e| e.1) >= t,
+            Some((Rule::MeanReturn(t), _)) => full && mean(|e| e.0) >= t,
         };
         if advance && self.stage + 1 < curriculum.stages.len() {
             *self = CurriculumState {
@@ -65,7 +67,7 @@ pub fn stage_env(
     curriculum: &Curriculum,
     stage: usize,
 ) -> Result<EnvConfig, String> {
-    let Some(s) = curriculum.stages.get(stage) else {
+    let Some(s) = curriculum.stages.get(stage).filter(|s| !s.env.is_null()) else {
         return Ok(base.clone());
     };
     let mut tree = serde_yaml::to_value(base).map_err(|e| e.to_string())?;
@@ -76,7 +78,21 @@ pub fn stage_env(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Stage;
+    use crate::config::{Advance, Stage};
+
+    fn rule(
+        env_steps: Option<u64>,
+        success_rate: Option<f64>,
+        mean_return: Option<f64>,
+        window: usize,
+    ) -> Option<Advance> {
+        Some(Advance {
+            env_steps,
+            success_rate,
+            mean_return,
+            window,
+        })
+    }
 
     fn stages(rules: Vec<Option<Advance>>) -> Curriculum {
         Curriculum {
@@ -94,7 +110,7 @@ mod tests {
 
     #[test]
     fn advances_after_env_steps() {
-        let c = stages(vec![Some(Advance::EnvSteps(100)), None]);
+        let c = stages(vec![rule(Some(100), None, None, 100), None]);
         let mut s = CurriculumState::default();
         assert_eq!(s.observe(&c, 60, &[]), None);
         assert_eq!(s.observe(&c, 60, &[]), Some(1));
@@ -103,13 +119,7 @@ mod tests {
 
     #[test]
     fn advances_on_success_rate_over_a_full_window() {
-        let c = stages(vec![
-            Some(Advance::SuccessRate {
-                threshold: 0.5,
-                window: 4,
-            }),
-            None,
-        ]);
+        let c = stages(vec![rule(None, Some(0.5), None, 4), None]);
         let mut s = CurriculumState::default();
         assert_eq!(
             s.observe(&c, 10, &[(0.0, 1.0), (0.0, 1.0), (0.0, 1.0)]),
@@ -122,13 +132,7 @@ mod tests {
 
     #[test]
     fn mean_return_uses_only_the_latest_window() {
-        let c = stages(vec![
-            Some(Advance::MeanReturn {
-                threshold: 10.0,
-                window: 2,
-            }),
-            None,
-        ]);
+        let c = stages(vec![rule(None, None, Some(10.0), 2), None]);
         let mut s = CurriculumState::default();
         assert_eq!(
             s.observe(&c, 1, &[(0.0, 0.0), (0.0, 0.0), (20.0, 0.0)]),

@@ -142,6 +142,8 @@ struct Trainer<'a, A: Agent> {
     state: TrainerState,
     logger: Logger,
     last_checkpoint: Option<PathBuf>,
+    /// A curriculum stage reached during the last rollout, applied before the next.
+    pending_stage: Option<usize>,
 }
 
 impl<'a, A: Agent> Trainer<'a, A> {
@@ -198,6 +200,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             state,
             logger,
             last_checkpoint,
+            pending_stage: None,
         })
     }
 
@@ -224,6 +227,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
         let mut interrupted = false;
 
         while self.state.update < last {
+            self.apply_pending_stage()?;
             let (rollout, mut rollout_scalars) = self.collect_rollout();
             let progress_done = (self.state.env_steps as f64 / cfg.total_steps as f64).min(1.0);
             let sched = Schedules {
@@ -376,20 +380,22 @@ impl<'a, A: Agent> Trainer<'a, A> {
                 self.state.env_steps
             ));
             scalars.insert("curriculum/stage_change".into(), stage as f64);
-            self.apply_stage(stage);
+            self.pending_stage = Some(stage);
         }
     }
 
-    /// Rebuild the envs with the new stage's settings (fresh episodes from the next step).
-    fn apply_stage(&mut self, stage: usize) {
-        let env_cfg = stage_env(&self.exp.env, &self.exp.curriculum, stage)
-            .expect("stage envs were checked at load time");
-        let threads = self.venv.threads();
-        let mut venv = make_vec_env(&env_cfg).expect("stage envs were checked at load time");
-        let _ = threads;
-        venv.reset(hwmrl_envs::splitmix64(self.exp.seed ^ stage as u64));
-        self.venv = venv;
+    /// Between rollouts, rebuild the envs with a new stage's settings (fresh episodes).
+    fn apply_pending_stage(&mut self) -> Result<(), TrainError> {
+        let Some(stage) = self.pending_stage.take() else {
+            return Ok(());
+        };
+        let env_cfg =
+            stage_env(&self.exp.env, &self.exp.curriculum, stage).map_err(TrainError::Resume)?;
+        self.venv = make_vec_env(&env_cfg)?;
+        self.venv
+            .reset(hwmrl_envs::splitmix64(self.exp.seed ^ stage as u64));
         self.state.episode_start = vec![true; self.venv.num_envs()];
+        Ok(())
     }
 
     /// SB3's rollout/ep_rew_mean and ep_len_mean, plus the mean of every episode metric.

@@ -161,16 +161,45 @@ pub struct Stage {
     pub until: Option<Advance>,
 }
 
-/// An advance rule.
+/// An advance rule: exactly one of `env_steps`, `success_rate` or `mean_return`, e.g.
+/// `{env_steps: 100000}` or `{success_rate: 0.6, window: 100}`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub enum Advance {
+#[serde(deny_unknown_fields)]
+pub struct Advance {
     /// After this many env steps spent in the stage.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub env_steps: Option<u64>,
+    /// When the success rate over the last `window` episodes of the stage reaches this.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success_rate: Option<f64>,
+    /// When the mean return over the last `window` episodes of the stage reaches this.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_return: Option<f64>,
+    #[serde(default = "default_window")]
+    pub window: usize,
+}
+
+fn default_window() -> usize {
+    100
+}
+
+/// The one rule an `Advance` holds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rule {
     EnvSteps(u64),
-    /// When the success rate over the last `window` episodes reaches `threshold`.
-    SuccessRate { threshold: f64, window: usize },
-    /// When the mean return over the last `window` episodes reaches `threshold`.
-    MeanReturn { threshold: f64, window: usize },
+    SuccessRate(f64),
+    MeanReturn(f64),
+}
+
+impl Advance {
+    pub fn rule(&self) -> Option<Rule> {
+        match (self.env_steps, self.success_rate, self.mean_return) {
+            (Some(n), None, None) => Some(Rule::EnvSteps(n)),
+            (None, Some(t), None) => Some(Rule::SuccessRate(t)),
+            (None, None, Some(t)) => Some(Rule::MeanReturn(t)),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -307,17 +336,27 @@ impl Validate for Experiment {
             non_negative(&key, w)?;
         }
         for (i, stage) in self.curriculum.stages.iter().enumerate() {
+            for fixed in ["id", "num_envs"] {
+                let key = format!("curriculum.stages.{i}.env.{fixed}");
+                check(stage.env.get(fixed).is_none(), &key, || {
+                    "is fixed for the whole run; a stage may change env settings only".into()
+                })?;
+            }
             let key = format!("curriculum.stages.{i}.until");
             match &stage.until {
-                Some(Advance::EnvSteps(n)) => {
-                    check(*n >= 1, &key, || "env_steps must be >= 1".into())?
-                }
-                Some(Advance::SuccessRate { threshold, window }) => {
-                    unit(&format!("{key}.success_rate.threshold"), *threshold)?;
-                    at_least_one(&format!("{key}.success_rate.window"), *window)?;
-                }
-                Some(Advance::MeanReturn { window, .. }) => {
-                    at_least_one(&format!("{key}.mean_return.window"), *window)?
+                Some(until) => {
+                    let rule = until.rule().ok_or_else(|| Invalid {
+                        key: key.clone(),
+                        message: "give exactly one of env_steps, success_rate, mean_return".into(),
+                    })?;
+                    match rule {
+                        Rule::EnvSteps(n) => check(n >= 1, &format!("{key}.env_steps"), || {
+                            "must be >= 1, got 0".into()
+                        })?,
+                        Rule::SuccessRate(t) => unit(&format!("{key}.success_rate"), t)?,
+                        Rule::MeanReturn(_) => {}
+                    }
+                    at_least_one(&format!("{key}.window"), until.window)?;
                 }
                 None => check(i + 1 == self.curriculum.stages.len(), &key, || {
                     "only the last stage may omit `until`".into()

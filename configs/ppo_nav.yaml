@@ -1,0 +1,6 @@
+# The end-to-end PPO baseline: hwm_nav.yaml with only the agent changed.
+include: hwm_nav.yaml
+agent:
+  name: ppo_e2e
+  encoder: {backbone: small_cnn, hidden: 128}
+loss_weights: null
