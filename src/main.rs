@@ -53,6 +53,18 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
+    /// Train a config on several seeds; report wall time, env steps/s and eval return (JSON).
+    BenchTrain {
+        #[arg(long)]
+        config: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Comma-separated seeds.
+        #[arg(long, value_delimiter = ',', default_value = "0,1,2,3,4")]
+        seeds: Vec<u64>,
+        #[arg(long, default_value_t = 20)]
+        episodes: usize,
+    },
     /// Write PNGs of RGB, depth, semantics and the top-down map of a navigation episode.
     Render {
         #[arg(long)]
@@ -201,6 +213,24 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 summary.updates,
                 summary.env_steps,
                 run_dir.display()
+            );
+            Ok(())
+        }
+        Command::BenchTrain {
+            config,
+            sets,
+            seeds,
+            episodes,
+        } => {
+            let loaded: Loaded<Experiment> = config::load(&config, &sets)?;
+            if seeds.is_empty() || episodes == 0 {
+                return Err(fail(2, "--seeds and --episodes must not be empty or zero"));
+            }
+            let report = hwmrl::bench::bench_train(&loaded.config, &seeds, episodes)
+                .map_err(|e| fail(1, e))?;
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&report).expect("report serialises")
             );
             Ok(())
         }
