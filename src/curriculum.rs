@@ -132,10 +132,11 @@ mod tests {
 
     #[test]
     fn mean_return_uses_only_the_latest_window() {
+        // Over the whole history the mean would stay below 10 (35 / 4).
         let c = stages(vec![rule(None, None, Some(10.0), 2), None]);
         let mut s = CurriculumState::default();
         assert_eq!(
-            s.observe(&c, 1, &[(0.0, 0.0), (0.0, 0.0), (20.0, 0.0)]),
+            s.observe(&c, 1, &[(0.0, 0.0), (0.0, 0.0), (15.0, 0.0)]),
             None
         );
         assert_eq!(s.observe(&c, 1, &[(20.0, 0.0)]), Some(1));

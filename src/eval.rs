@@ -22,6 +22,16 @@ pub struct EvalReport {
     pub mean_return: f64,
     pub std_return: f64,
     pub mean_length: f64,
+    /// Navigation: success rate, SPL, collision rate (share of episodes with a contact with a
+    /// moving obstacle) and PSC, when the env reports them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sr: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spl: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cr: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub psc: Option<f64>,
     /// The mean of each episode metric the env reports (success, spl, …).
     pub metrics: BTreeMap<String, f64>,
     /// Mean, sd and 95% CI of the return, the length and every metric.
@@ -71,6 +81,10 @@ pub fn evaluate(
         mean_return: summary["return"].mean,
         std_return: std_population(&returns),
         mean_length: summary["length"].mean,
+        sr: means.get("success").copied(),
+        spl: means.get("spl").copied(),
+        cr: means.get("collision").copied(),
+        psc: means.get("psc").copied(),
         metrics: means,
         summary,
         checkpoint: ckpt.display().to_string(),

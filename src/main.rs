@@ -103,6 +103,12 @@ enum Command {
         /// Print one JSON object on stdout.
         #[arg(long)]
         json: bool,
+        /// Navigation: the scene split to evaluate on (train, val, test).
+        #[arg(long)]
+        split: Option<String>,
+        /// Navigation: the obstacle preset to evaluate in (static, mild, dense).
+        #[arg(long)]
+        scenario: Option<String>,
         /// Override keys of the run's env for evaluation, e.g. `--set env.num_envs=4`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
@@ -273,8 +279,18 @@ fn run(cli: Cli) -> Result<(), Failure> {
             episodes,
             seed,
             json,
-            sets,
+            split,
+            scenario,
+            mut sets,
         } => {
+            for (key, value) in [
+                ("env.nav.split", split),
+                ("env.nav.obstacles.preset", scenario),
+            ] {
+                if let Some(v) = value {
+                    sets.push(format!("{key}={v}"));
+                }
+            }
             let loaded: Loaded<Experiment> = config::load(&run_dir.join("config.yaml"), &sets)?;
             if episodes == 0 {
                 return Err(fail(2, "--episodes: must be >= 1"));

@@ -276,3 +276,31 @@ fn labels_are_consistent() {
     }
     assert!(saw_reach);
 }
+
+/// The semantic label of step t describes observation t (the view the action was chosen from),
+/// so that a rollout row pairs an image with its own semantics.
+#[test]
+fn the_semantic_label_describes_the_observation_acted_on() {
+    let c = cfg(ObstaclePreset::Static, Family::Apartment);
+    let after = |action: usize| {
+        let mut env = NavEnv::new(&c).unwrap();
+        let mut obs = ObsBatch::zeros(env.observation_space(), 1);
+        let mut info = ObsBatch::zeros(env.info_space(), 1);
+        env.reset(Some(7), &mut obs.row_mut(0));
+        env.step(
+            Action::Discrete(action),
+            &mut obs.row_mut(0),
+            &mut info.row_mut(0),
+        );
+        let sem = info.fields[env.info_space().index_of("semantic").unwrap()].clone();
+        let rgb = obs.fields[env.observation_space().index_of("rgb").unwrap()].clone();
+        (sem, rgb)
+    };
+    let (sem_left, rgb_left) = after(2);
+    let (sem_right, rgb_right) = after(3);
+    assert_ne!(
+        rgb_left, rgb_right,
+        "turning left and right give different views"
+    );
+    assert_eq!(sem_left, sem_right, "both label the same starting view");
+}

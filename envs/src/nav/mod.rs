@@ -14,7 +14,7 @@
 //! obstacle (x, y, vx, vy, age s) in the robot frame, nearest first; empty rows are
 //! `[0, 0, 0, 0, -1]`.
 //!
-//! Info: `semantic` `[H,W]` u8 ([`scene::Category`] ids: 0 void, 1 floor, 2 wall, 3 ceiling,
+//! Info: `semantic` `[H,W]` u8 of the observation the action was taken from ([`scene::Category`] ids: 0 void, 1 floor, 2 wall, 3 ceiling,
 //! 4 door, 5 person, 6 bed, 7 chair, 8 table, 9 sofa, 10 cabinet, 11 plant, 12 toilet, 13 tv,
 //! 14 sink, 15 shelf, 16 counter, 17 refrigerator, 18 bathtub, 19 pillar, 20 clutter),
 //! `contact_moving` `[1]` (the robot's move was stopped by a pedestrian, a pedestrian was stopped
@@ -133,6 +133,9 @@ pub struct NavEnv {
     scene_seed: u64,
     episodes_in_scene: usize,
     ep: Option<Episode>,
+    /// The semantic image of the current observation. `step` reports it in its info before
+    /// rendering the next view, so that a rollout's info row t labels observation t.
+    semantic: Vec<u8>,
 }
 
 /// How many scenes a reset tries before giving up.
@@ -174,6 +177,7 @@ impl NavEnv {
             scene_seed: 0,
             episodes_in_scene: 0,
             ep: None,
+            semantic: Vec::new(),
         })
     }
 
@@ -259,7 +263,7 @@ impl NavEnv {
                 Ok(ep) => {
                     self.ep = Some(ep);
                     self.episodes_in_scene += 1;
-                    self.write_obs(obs, None);
+                    self.render_current(obs);
                     return Ok(());
                 }
                 Err(e) => {
@@ -349,6 +353,14 @@ impl NavEnv {
             radius: self.cfg.robot_radius,
             height: self.cfg.robot_height,
         }
+    }
+
+    /// Write the observation row and keep its semantic image.
+    fn render_current(&mut self, obs: &mut ObsMut) {
+        let mut semantic = std::mem::take(&mut self.semantic);
+        semantic.resize(self.cfg.resolution * self.cfg.resolution, 0);
+        self.write_obs(obs, Some(&mut semantic));
+        self.semantic = semantic;
     }
 
     /// Write the observation row and, when given, the rendered semantic image.
@@ -555,10 +567,9 @@ impl Env for NavEnv {
             cfg.reach_with_obstacles,
             &mut reach,
         );
-        let mut semantic = None;
         for (i, f) in info.fields.iter_mut().enumerate() {
             match i {
-                INFO_SEMANTIC => semantic = Some(f.u8()),
+                INFO_SEMANTIC => f.u8().copy_from_slice(&self.semantic),
                 INFO_CONTACT_MOVING => f.f32()[0] = contact_moving as u8 as f32,
                 INFO_CONTACT_STATIC => f.f32()[0] = contact_static as u8 as f32,
                 INFO_D_OBS => f.f32()[0] = d_obs,
@@ -567,7 +578,7 @@ impl Env for NavEnv {
                 _ => {}
             }
         }
-        self.write_obs(obs, semantic);
+        self.render_current(obs);
         Step {
             reward,
             terminated,
