@@ -47,6 +47,36 @@ pub struct Act {
     pub diagnostics: Vec<(String, Vec<f32>)>,
 }
 
+impl Act {
+    /// The act of a flat agent: one head that acts every step, choosing from `logits`
+    /// [envs, n] and valued by `value` [envs].
+    pub fn single_head(
+        logits: Tensor<2>,
+        value: Tensor<1>,
+        mode: ActMode,
+        extras: ObsBatch,
+    ) -> Act {
+        let n = logits.dims()[1];
+        let rng = match mode {
+            ActMode::Sample(rng) => Some(rng),
+            ActMode::Greedy => None,
+        };
+        let (action, log_prob) =
+            crate::distribution::choose(&crate::tensor::to_vec2(logits), n, rng);
+        Act {
+            env_actions: Actions::Discrete(action.clone()),
+            heads: vec![HeadAct {
+                acted: vec![true; action.len()],
+                action,
+                log_prob,
+                value: crate::tensor::to_vec(value),
+            }],
+            extras,
+            diagnostics: Vec::new(),
+        }
+    }
+}
+
 /// A minibatch for the PPO update, time-major: row `t * batch + b` is step `t` of sequence `b`.
 /// Feed-forward agents get `seq_len == 1`.
 pub struct TrainBatch {

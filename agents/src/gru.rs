@@ -6,13 +6,11 @@
 use crate::activation::{sigmoid, tanh};
 use burn::nn::Linear;
 use burn::prelude::*;
-use hwmrl_envs::{Actions, DType, FieldSpec, ObsBatch, ObsSpace};
+use hwmrl_envs::{DType, FieldSpec, ObsBatch, ObsSpace};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{
-    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, TrainBatch,
-};
-use crate::distribution::{choose, log_prob_entropy};
+use crate::agent::{Act, ActMode, Agent, Evaluation, HeadEval, HeadSpec, Memory, TrainBatch};
+use crate::distribution::log_prob_entropy;
 use crate::init::{linear, HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN};
 use crate::mlp::{Activation, Mlp};
 use crate::spaces::Spaces;
@@ -286,22 +284,7 @@ impl Agent for GruAgent {
             c.forward(x, h)
         });
         memory.hidden = to_vec2(h);
-        let rng = match mode {
-            ActMode::Sample(rng) => Some(rng),
-            ActMode::Greedy => None,
-        };
-        let (action, log_prob) = choose(&to_vec2(logits), self.num_actions, rng);
-        Act {
-            env_actions: Actions::Discrete(action.clone()),
-            heads: vec![HeadAct {
-                acted: vec![true; action.len()],
-                action,
-                log_prob,
-                value: to_vec(value),
-            }],
-            extras,
-            diagnostics: Vec::new(),
-        }
+        Act::single_head(logits, value, mode, extras)
     }
 
     fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &GruMemory) -> Vec<Vec<f32>> {

@@ -6,16 +6,14 @@ use burn::prelude::*;
 use burn::tensor::activation::relu;
 
 use crate::activation::tanh;
-use hwmrl_envs::{Actions, ObsBatch};
+use hwmrl_envs::ObsBatch;
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{
-    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, TrainBatch,
-};
-use crate::distribution::{choose, log_prob_entropy};
+use crate::agent::{Act, ActMode, Agent, Evaluation, HeadEval, HeadSpec, Memory, TrainBatch};
+use crate::distribution::log_prob_entropy;
 use crate::init::{linear, HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN};
 use crate::spaces::Spaces;
-use crate::tensor::{concat_f32_fields, device_of, to_vec, to_vec2};
+use crate::tensor::{concat_f32_fields, device_of, to_vec};
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -151,22 +149,12 @@ impl Agent for MlpAgent {
 
     fn act(&self, obs: &ObsBatch, _starts: &[bool], _memory: &mut NoMemory, mode: ActMode) -> Act {
         let (logits, value) = self.forward(obs);
-        let rng = match mode {
-            ActMode::Sample(rng) => Some(rng),
-            ActMode::Greedy => None,
-        };
-        let (action, log_prob) = choose(&to_vec2(logits), self.num_actions, rng);
-        Act {
-            env_actions: Actions::Discrete(action.clone()),
-            heads: vec![HeadAct {
-                acted: vec![true; action.len()],
-                action,
-                log_prob,
-                value: to_vec(value),
-            }],
-            extras: ObsBatch::zeros(&self.extras_space(), obs.batch),
-            diagnostics: Vec::new(),
-        }
+        Act::single_head(
+            logits,
+            value,
+            mode,
+            ObsBatch::zeros(&self.extras_space(), obs.batch),
+        )
     }
 
     fn values(&self, obs: &ObsBatch, envs: &[usize], _memory: &NoMemory) -> Vec<Vec<f32>> {

@@ -3,13 +3,11 @@
 
 use burn::nn::Linear;
 use burn::prelude::*;
-use hwmrl_envs::{Actions, Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
+use hwmrl_envs::{Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{
-    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, TrainBatch,
-};
-use crate::distribution::{choose, log_prob_entropy};
+use crate::agent::{Act, ActMode, Agent, Evaluation, HeadEval, HeadSpec, Memory, TrainBatch};
+use crate::distribution::log_prob_entropy;
 use crate::encoder::{Encoder, EncoderConfig, EncoderError, Hidden};
 use crate::init::{linear, POLICY_GAIN, VALUE_GAIN};
 use crate::spaces::Spaces;
@@ -117,22 +115,7 @@ impl Agent for PpoE2eAgent {
         let h = self.step(obs, memory.0.rows(&all, &device_of(self)));
         let (logits, value) = self.heads_of(h.clone());
         memory.0.values = to_vec2(h);
-        let rng = match mode {
-            ActMode::Sample(rng) => Some(rng),
-            ActMode::Greedy => None,
-        };
-        let (action, log_prob) = choose(&to_vec2(logits), self.num_actions, rng);
-        Act {
-            env_actions: Actions::Discrete(action.clone()),
-            heads: vec![HeadAct {
-                acted: vec![true; action.len()],
-                action,
-                log_prob,
-                value: to_vec(value),
-            }],
-            extras,
-            diagnostics: Vec::new(),
-        }
+        Act::single_head(logits, value, mode, extras)
     }
 
     fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &E2eMemory) -> Vec<Vec<f32>> {
