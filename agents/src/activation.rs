@@ -20,15 +20,16 @@ const ALPHA: [f32; 7] = [
 ];
 const BETA: [f32; 4] = [4.893_525e-3, 2.268_434_7e-3, 1.185_347_1e-4, 1.198_258_4e-6];
 
-/// tanh of one value; written so that a loop over a slice vectorises.
+/// tanh of one value; branch-free (max/min, not `clamp`, which checks NaN order) so that a
+/// loop over a slice vectorises.
 #[inline(always)]
 pub fn tanh_scalar(x: f32) -> f32 {
-    let x = x.clamp(-CLAMP, CLAMP);
+    let x = x.max(-CLAMP).min(CLAMP);
     let x2 = x * x;
-    let mut p = ALPHA[6];
-    for &a in ALPHA[..6].iter().rev() {
-        p = p * x2 + a;
-    }
+    let p = (((((ALPHA[6] * x2 + ALPHA[5]) * x2 + ALPHA[4]) * x2 + ALPHA[3]) * x2 + ALPHA[2]) * x2
+        + ALPHA[1])
+        * x2
+        + ALPHA[0];
     let q = ((BETA[3] * x2 + BETA[2]) * x2 + BETA[1]) * x2 + BETA[0];
     x * p / q
 }
