@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{self, CheckpointError};
-use crate::config::{Experiment, Schedule};
+use crate::config::Experiment;
 use crate::curriculum::{stage_env, CurriculumState};
 use crate::env_factory::{make_vec_env, EnvBuildError};
 use crate::logging::Logger;
@@ -169,7 +169,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
                 Some(snap) => venv.restore(snap).map_err(TrainError::Resume)?,
                 // Envs without snapshots start fresh episodes.
                 None => {
-                    venv.reset(state.rng.next_u64_for_reset());
+                    venv.reset(rand::RngCore::next_u64(&mut state.rng));
                     state.episode_start = vec![true; n];
                 }
             }
@@ -231,8 +231,8 @@ impl<'a, A: Agent> Trainer<'a, A> {
             let (rollout, mut rollout_scalars) = self.collect_rollout();
             let progress_done = (self.state.env_steps as f64 / cfg.total_steps as f64).min(1.0);
             let sched = Schedules {
-                learning_rate: schedule(cfg.lr_schedule, cfg.learning_rate, progress_done),
-                clip_range: schedule(cfg.clip_schedule, cfg.clip_range, progress_done),
+                learning_rate: cfg.lr_schedule.at(cfg.learning_rate, progress_done),
+                clip_range: cfg.clip_schedule.at(cfg.clip_range, progress_done),
             };
             let (model, stats) = ppo::update(
                 self.model.clone(),
@@ -445,18 +445,4 @@ impl<'a, A: Agent> Trainer<'a, A> {
 
 fn metric(metrics: &[(String, f64)], name: &str) -> Option<f64> {
     metrics.iter().find(|(k, _)| k == name).map(|(_, v)| *v)
-}
-
-fn schedule(s: Schedule, initial: f64, progress: f64) -> f64 {
-    s.at(initial, progress)
-}
-
-trait ResetSeed {
-    fn next_u64_for_reset(&mut self) -> u64;
-}
-
-impl ResetSeed for ChaCha8Rng {
-    fn next_u64_for_reset(&mut self) -> u64 {
-        rand::RngCore::next_u64(self)
-    }
 }
