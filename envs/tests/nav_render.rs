@@ -1,40 +1,12 @@
 //! Rendering: known depths, PNG dumps, frames that contain what the scene holds.
 
-use hwmrl_envs::nav::geom::{Rect, Vec2};
+use hwmrl_envs::nav::geom::Vec2;
 use hwmrl_envs::nav::render::{decode_depth, Frame, PedView, Renderer};
-use hwmrl_envs::nav::scene::{Category, Family, Room, Scene, Wall};
+use hwmrl_envs::nav::scene::{Category, Family, Scene};
 use hwmrl_envs::nav::{render_to_dir, NavConfig, ObstacleConfig, ObstaclePreset};
 
 fn box_room() -> Scene {
-    Scene {
-        family: Family::Apartment,
-        seed: 0,
-        ceiling_height: 2.5,
-        door_height: 2.05,
-        rooms: vec![Room {
-            kind: "office".into(),
-            rect: Rect::new(0.0, 0.0, 10.0, 10.0),
-            floor_color: [120; 3],
-            wall_color: [200; 3],
-        }],
-        walls: vec![
-            Wall {
-                rect: Rect::new(-0.1, -0.1, 10.1, 0.0),
-            },
-            Wall {
-                rect: Rect::new(-0.1, 10.0, 10.1, 10.1),
-            },
-            Wall {
-                rect: Rect::new(-0.1, 0.0, 0.0, 10.0),
-            },
-            Wall {
-                rect: Rect::new(10.0, 0.0, 10.1, 10.0),
-            },
-        ],
-        doors: vec![],
-        furniture: vec![],
-        episode: None,
-    }
+    Scene::single_room("office", 10.0, 10.0)
 }
 
 #[test]

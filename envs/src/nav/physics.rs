@@ -246,27 +246,15 @@ impl Physics {
 mod tests {
     use super::*;
     use crate::nav::geom::Rect;
-    use crate::nav::scene::{Family, Room, Scene, Wall};
+    use crate::nav::scene::{Scene, Wall};
 
+    /// A 4 × 2 m corridor with a thin wall across it at x = 3.
     fn corridor() -> Scene {
-        Scene {
-            family: Family::Apartment,
-            seed: 0,
-            ceiling_height: 2.5,
-            door_height: 2.05,
-            rooms: vec![Room {
-                kind: "corridor".into(),
-                rect: Rect::new(0.0, 0.0, 4.0, 2.0),
-                floor_color: [0; 3],
-                wall_color: [0; 3],
-            }],
-            walls: vec![Wall {
-                rect: Rect::new(3.0, 0.0, 3.02, 2.0),
-            }],
-            doors: vec![],
-            furniture: vec![],
-            episode: None,
-        }
+        let mut s = Scene::single_room("corridor", 4.0, 2.0);
+        s.walls.push(Wall {
+            rect: Rect::new(3.0, 0.0, 3.02, 2.0),
+        });
+        s
     }
 
     #[test]

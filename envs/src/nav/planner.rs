@@ -334,42 +334,15 @@ pub fn reachable_many(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nav::scene::{Family, Room, Scene, Wall};
+    use crate::nav::scene::{Family, Scene, Wall};
 
     /// A 6 × 4 m room split by a wall at x = 3 with a gap at y ∈ `[3, 4]`.
     pub fn two_rooms() -> Scene {
-        Scene {
-            family: Family::Apartment,
-            seed: 0,
-            ceiling_height: 2.5,
-            door_height: 2.05,
-            rooms: vec![Room {
-                kind: "office".into(),
-                rect: Rect::new(0.0, 0.0, 6.0, 4.0),
-                floor_color: [100; 3],
-                wall_color: [200; 3],
-            }],
-            walls: vec![
-                Wall {
-                    rect: Rect::new(-0.1, -0.1, 6.1, 0.0),
-                },
-                Wall {
-                    rect: Rect::new(-0.1, 4.0, 6.1, 4.1),
-                },
-                Wall {
-                    rect: Rect::new(-0.1, 0.0, 0.0, 4.0),
-                },
-                Wall {
-                    rect: Rect::new(6.0, 0.0, 6.1, 4.0),
-                },
-                Wall {
-                    rect: Rect::new(2.95, 0.0, 3.05, 3.0),
-                },
-            ],
-            doors: vec![],
-            furniture: vec![],
-            episode: None,
-        }
+        let mut s = Scene::single_room("office", 6.0, 4.0);
+        s.walls.push(Wall {
+            rect: Rect::new(2.95, 0.0, 3.05, 3.0),
+        });
+        s
     }
 
     #[test]

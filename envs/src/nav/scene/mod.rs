@@ -106,6 +106,36 @@ pub struct Solid {
 }
 
 impl Scene {
+    /// One `width` × `height` room of `kind` with its corner at the origin, enclosed by 0.1 m
+    /// walls: a starting point for authored scenes and test fixtures.
+    pub fn single_room(kind: &str, width: f32, height: f32) -> Scene {
+        let t = 0.1;
+        let wall = |x0, y0, x1, y1| Wall {
+            rect: Rect::new(x0, y0, x1, y1),
+        };
+        Scene {
+            family: Family::Apartment,
+            seed: 0,
+            ceiling_height: default_ceiling(),
+            door_height: default_door_height(),
+            rooms: vec![Room {
+                kind: kind.into(),
+                rect: Rect::new(0.0, 0.0, width, height),
+                floor_color: [120; 3],
+                wall_color: [200; 3],
+            }],
+            walls: vec![
+                wall(-t, -t, width + t, 0.0),
+                wall(-t, height, width + t, height + t),
+                wall(-t, 0.0, 0.0, height),
+                wall(width, 0.0, width + t, height),
+            ],
+            doors: vec![],
+            furniture: vec![],
+            episode: None,
+        }
+    }
+
     /// The scene of a family and seed (deterministic).
     pub fn generate(family: Family, seed: u64) -> Scene {
         let mut scene = floorplan::generate(family, seed);
