@@ -52,17 +52,17 @@ impl Rollout {
     /// decisions, then what the envs returned.
     pub fn push(
         &mut self,
-        obs: &ObsBatch,
-        starts: &[bool],
-        act: &Act,
+        obs: ObsBatch,
+        starts: Vec<bool>,
+        act: Act,
         info: &ObsBatch,
         rewards: &[f32],
     ) {
-        self.obs.push(obs.clone());
-        self.episode_start.push(starts.to_vec());
-        self.extras.push(act.extras.clone());
+        self.obs.push(obs);
+        self.episode_start.push(starts);
+        self.extras.push(act.extras);
         self.info.push(info.clone());
-        for (data, head) in self.heads.iter_mut().zip(&act.heads) {
+        for (data, head) in self.heads.iter_mut().zip(act.heads) {
             let HeadAct {
                 action,
                 log_prob,

@@ -85,6 +85,15 @@ struct EpisodeRecordState {
     metrics: Vec<(String, f64)>,
 }
 
+impl EpisodeRecordState {
+    fn metric(&self, name: &str) -> Option<f64> {
+        self.metrics
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| *v)
+    }
+}
+
 impl From<&EpisodeRecord> for EpisodeRecordState {
     fn from(r: &EpisodeRecord) -> Self {
         Self {
@@ -313,14 +322,15 @@ impl<'a, A: Agent> Trainer<'a, A> {
                 &mut self.memory,
                 ActMode::Sample(&mut self.state.rng),
             );
-            let obs = self.venv.obs().clone();
-            self.venv.step(&act.env_actions);
-            rollout.push(&obs, &starts, &act, self.venv.info(), self.venv.rewards());
             for (name, values) in &act.diagnostics {
                 let e = diagnostics.entry(name.clone()).or_insert((0.0, 0));
                 e.0 += values.iter().map(|&v| v as f64).sum::<f64>();
                 e.1 += values.len();
             }
+            // The envs overwrite their observation buffer: keep the one acted on.
+            let obs = self.venv.obs().clone();
+            self.venv.step(&act.env_actions);
+            rollout.push(obs, starts, act, self.venv.info(), self.venv.rewards());
 
             let truncated: Vec<usize> = (0..n)
                 .filter(|&i| self.venv.truncated()[i] && !self.venv.terminated()[i])
@@ -367,7 +377,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
         }
         let results: Vec<(f64, f64)> = finished
             .iter()
-            .map(|e| (e.ret, metric(&e.metrics, "success").unwrap_or(0.0)))
+            .map(|e| (e.ret, e.metric("success").unwrap_or(0.0)))
             .collect();
         if let Some(stage) = self
             .state
@@ -441,8 +451,4 @@ impl<'a, A: Agent> Trainer<'a, A> {
         self.last_checkpoint = Some(path);
         Ok(())
     }
-}
-
-fn metric(metrics: &[(String, f64)], name: &str) -> Option<f64> {
-    metrics.iter().find(|(k, _)| k == name).map(|(_, v)| *v)
 }

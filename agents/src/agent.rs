@@ -17,6 +17,16 @@ pub struct HeadSpec {
     pub num_actions: usize,
 }
 
+impl HeadSpec {
+    /// The heads of a flat agent: one `policy` head.
+    pub fn single(num_actions: usize) -> Vec<HeadSpec> {
+        vec![HeadSpec {
+            name: "policy",
+            num_actions,
+        }]
+    }
+}
+
 /// How `act` chooses actions.
 pub enum ActMode<'a> {
     Sample(&'a mut dyn RngCore),

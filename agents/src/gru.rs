@@ -252,10 +252,7 @@ impl Agent for GruAgent {
     type Memory = GruMemory;
 
     fn heads(&self) -> Vec<HeadSpec> {
-        vec![HeadSpec {
-            name: "policy",
-            num_actions: self.num_actions,
-        }]
+        HeadSpec::single(self.num_actions)
     }
 
     fn recurrent(&self) -> bool {

@@ -133,10 +133,7 @@ impl Agent for MlpAgent {
     type Memory = NoMemory;
 
     fn heads(&self) -> Vec<HeadSpec> {
-        vec![HeadSpec {
-            name: "policy",
-            num_actions: self.num_actions,
-        }]
+        HeadSpec::single(self.num_actions)
     }
 
     fn recurrent(&self) -> bool {

@@ -83,10 +83,7 @@ impl Agent for PpoE2eAgent {
     type Memory = E2eMemory;
 
     fn heads(&self) -> Vec<HeadSpec> {
-        vec![HeadSpec {
-            name: "policy",
-            num_actions: self.num_actions,
-        }]
+        HeadSpec::single(self.num_actions)
     }
 
     fn recurrent(&self) -> bool {
