@@ -1,6 +1,6 @@
 # Stable-Baselines3 on CartPole-v1 with the hyper-parameters of configs/cartpole_ppo.yaml, for
 # comparing wall time on the same machine in the same session:
-#   python3 -m venv /tmp/sb3 && /tmp/sb3/bin/pip install stable-baselines3
+#   python3 -m venv /tmp/sb3 && /tmp/sb3/bin/pip install stable-baselines3==2.9.2
 #   for s in 0 1 2; do /tmp/sb3/bin/python scripts/bench_sb3_cartpole.py $s; done
 #   cargo run --release -- bench-train --config configs/cartpole_ppo.yaml --seeds 0,1,2
 import sys, time
