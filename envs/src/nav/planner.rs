@@ -1,11 +1,15 @@
-//! Occupancy grid inflated by a radius, geodesic distance and reachability, on the
-//! `pathfinding` crate's Dijkstra / A* / BFS.
+//! Occupancy grid inflated by a radius, geodesic distance and reachability.
 //!
 //! A cell is free when its centre lies on a room floor and is more than `inflate` (+1 cm) from every
 //! solid lower than the robot. Paths use 16 neighbours (see `successors`); costs are integer
-//! millimetres so `pathfinding` can order them exactly.
+//! millimetres so searches order them exactly.
+//!
+//! The searches run on flat per-cell arrays ([`NavGrid::search`]): the `pathfinding` crate's
+//! generic Dijkstra / A* key their nodes by hash map, which made them most of an episode reset
+//! and of the per-step reach labels. `pathfinding` stays as the reference the tests compare with.
 
-use pathfinding::prelude::{astar, bfs_reach, dijkstra_reach};
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 use super::geom::{Rect, Vec2};
 use super::scene::Scene;
@@ -28,6 +32,18 @@ pub struct NavGrid {
     straight: u32,
     diagonal: u32,
     knight: u32,
+}
+
+/// The parents a search settled, to walk a path back from its target.
+struct Parents {
+    parent: Vec<u32>,
+    source: u32,
+}
+
+impl Parents {
+    fn get(&self, c: &u32) -> Option<&u32> {
+        (*c != self.source).then(|| &self.parent[*c as usize])
+    }
 }
 
 /// Geodesic distance (m) from every free cell to one goal.
@@ -207,28 +223,75 @@ impl NavGrid {
     pub fn distance_field(&self, goal: Vec2) -> DistanceField {
         let mut dist = vec![UNREACHABLE; self.free.len()];
         if let Some(g) = self.snap(goal, false) {
-            for item in dijkstra_reach(&g, |&i| self.successors(i, false)) {
-                dist[item.node as usize] = item.total_cost as f32 / 1000.0;
-            }
+            self.search(g, None, false, u32::MAX, |i, cost| {
+                dist[i as usize] = cost as f32 / 1000.0;
+                true
+            });
         }
         DistanceField { dist }
     }
 
-    /// Free cells connected to `from` (BFS).
+    /// Free cells connected to `from`.
     pub fn component(&self, from: u32) -> Vec<u32> {
-        bfs_reach(from, |&i| self.successors(i, false).map(|(j, _)| j)).collect()
+        let mut cells = Vec::new();
+        self.search(from, None, false, u32::MAX, |i, _| {
+            cells.push(i);
+            true
+        });
+        cells
     }
 
     /// Shortest static path as cell centres (first = `from`'s cell).
     pub fn path(&self, from: Vec2, to: Vec2) -> Option<Vec<Vec2>> {
         let (s, t) = (self.snap(from, false)?, self.snap(to, false)?);
-        let (cells, _) = astar(
-            &s,
-            |&i| self.successors(i, false),
-            |&i| self.heuristic(i, t),
-            |&i| i == t,
-        )?;
-        Some(cells.into_iter().map(|i| self.center(i)).collect())
+        let parents = self.search(s, Some(t), false, u32::MAX, |i, _| i != t)?;
+        let mut cells = vec![t];
+        while let Some(&p) = cells.last().and_then(|&c| parents.get(&c)) {
+            cells.push(p);
+        }
+        Some(cells.into_iter().rev().map(|i| self.center(i)).collect())
+    }
+
+    /// Best-first search from `source` in order of cost (Dijkstra; A* towards `target` when
+    /// given), calling `visit(cell, cost_mm)` once per settled cell until it returns false or
+    /// the cost passes `limit`. Returns, when `target` is settled, its chain of parents.
+    fn search(
+        &self,
+        source: u32,
+        target: Option<u32>,
+        with_obstacles: bool,
+        limit: u32,
+        mut visit: impl FnMut(u32, u32) -> bool,
+    ) -> Option<Parents> {
+        let h = |i: u32| target.map_or(0, |t| self.heuristic(i, t));
+        let mut cost = vec![u32::MAX; self.free.len()];
+        let mut parent = vec![u32::MAX; self.free.len()];
+        let mut settled = vec![false; self.free.len()];
+        let mut heap = BinaryHeap::new();
+        cost[source as usize] = 0;
+        heap.push(Reverse((h(source), 0u32, source)));
+        while let Some(Reverse((_, g, i))) = heap.pop() {
+            if settled[i as usize] || g > cost[i as usize] {
+                continue;
+            }
+            settled[i as usize] = true;
+            if g > limit {
+                break;
+            }
+            if !visit(i, g) {
+                break;
+            }
+            for (j, c) in self.successors(i, with_obstacles) {
+                let n = g + c;
+                if n < cost[j as usize] {
+                    cost[j as usize] = n;
+                    parent[j as usize] = i;
+                    heap.push(Reverse((n + h(j), n, j)));
+                }
+            }
+        }
+        let t = target?;
+        settled[t as usize].then_some(Parents { parent, source })
     }
 
     /// Euclidean distance in mm, shaded by 0.1 % to stay below the rounded move costs.
@@ -269,6 +332,7 @@ impl DistanceField {
 
 /// Whether `to` can be reached from `from` by a grid path of length <= `budget` (m), on the
 /// static grid or also avoiding the moving obstacles last passed to [`NavGrid::set_obstacles`].
+/// One A* by `pathfinding`, the independent reference for [`reachable_many`].
 pub fn reachable(grid: &NavGrid, from: Vec2, to: Vec2, budget: f32, with_obstacles: bool) -> bool {
     let (Some(s), Some(t)) = (grid.snap(from, false), grid.cell(to)) else {
         return false;
@@ -279,7 +343,7 @@ pub fn reachable(grid: &NavGrid, from: Vec2, to: Vec2, budget: f32, with_obstacl
     let limit = (budget * 1000.0).round() as u32;
     // Only cells inside the ellipse |from-c| + |c-to| <= budget can be on such a path.
     let slack = budget + 2.0 * grid.res;
-    let found = astar(
+    let found = pathfinding::prelude::astar(
         &s,
         |&i| {
             grid.successors(i, with_obstacles).filter(move |&(j, _)| {
@@ -315,20 +379,15 @@ pub fn reachable_many(
     if left == 0 {
         return;
     }
-    for item in dijkstra_reach(&s, |&i| grid.successors(i, with_obstacles)) {
-        if item.total_cost > limit {
-            break;
-        }
+    grid.search(s, None, with_obstacles, limit, |node, _| {
         for (k, c) in cells.iter().enumerate() {
-            if *c == Some(item.node) && out[k] == 0.0 {
+            if *c == Some(node) && out[k] == 0.0 {
                 out[k] = 1.0;
                 left -= 1;
             }
         }
-        if left == 0 {
-            break;
-        }
-    }
+        left > 0
+    });
 }
 
 #[cfg(test)]
@@ -404,6 +463,54 @@ mod tests {
                 for (t, o) in targets.iter().zip(out) {
                     assert_eq!(reachable(&g, from, *t, 2.0, with), o == 1.0);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn flat_searches_match_pathfinding() {
+        use pathfinding::prelude::{astar, dijkstra_reach};
+        use rand::{Rng, SeedableRng};
+        let scene = Scene::generate(Family::Apartment, 3);
+        let g = NavGrid::new(&scene, 0.18, 0.88, 0.1);
+        let free: Vec<u32> = g.free_cells().collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        for _ in 0..5 {
+            let goal = free[rng.random_range(0..free.len())];
+            let field = g.distance_field(g.center(goal));
+            let mut reference = vec![UNREACHABLE; free.len().max(g.w * g.h)];
+            for item in dijkstra_reach(&goal, |&i| g.successors(i, false)) {
+                reference[item.node as usize] = item.total_cost as f32 / 1000.0;
+            }
+            for c in 0..(g.w * g.h) as u32 {
+                assert_eq!(field.cell(c), reference[c as usize], "cell {c}");
+            }
+            let from = free[rng.random_range(0..free.len())];
+            let ours = g.path(g.center(from), g.center(goal));
+            let theirs = astar(
+                &from,
+                |&i| g.successors(i, false),
+                |&i| g.heuristic(i, goal),
+                |&i| i == goal,
+            );
+            assert_eq!(ours.is_some(), theirs.is_some());
+            if let (Some(p), Some((_, cost))) = (ours, theirs) {
+                assert_eq!(p.first().copied(), Some(g.center(from)));
+                assert_eq!(p.last().copied(), Some(g.center(goal)));
+                let len: f32 = p.windows(2).map(|w| w[0].distance(w[1])).sum();
+                assert!((len - cost as f32 / 1000.0).abs() < 0.01, "{len} vs {cost}");
+                let back = astar(
+                    &goal,
+                    |&i| g.successors(i, false),
+                    |&i| g.heuristic(i, from),
+                    |&i| i == from,
+                )
+                .map(|r| r.1);
+                assert_eq!(
+                    Some((field.cell(from) * 1000.0).round() as u32),
+                    back,
+                    "forward {cost}"
+                );
             }
         }
     }
