@@ -31,11 +31,11 @@ pub struct Pedestrian {
     looped: bool,
     next: usize,
     forward: bool,
-    /// Steps spent waiting for other pedestrians.
+    /// Steps spent waiting for other pedestrians or the robot.
     waited: usize,
 }
 
-/// Steps a pedestrian waits for another before turning back.
+/// Steps a pedestrian waits for another, or for the robot, before turning back.
 const PATIENCE: usize = 6;
 /// Gap pedestrians keep between each other (m).
 const PED_GAP: f32 = 0.05;
@@ -257,9 +257,9 @@ impl Pedestrian {
     }
 
     /// Walk `speed * dt` along the route, one leg at a time, stopping at the robot and
-    /// waiting for `others` (pedestrians) in the way; after `PATIENCE` steps of waiting it turns
-    /// back, so two pedestrians meeting in a corridor part again. Returns true when the robot
-    /// blocked the walk.
+    /// waiting for it or for `others` (pedestrians) in the way; after `PATIENCE` steps of waiting
+    /// it turns back, so two pedestrians meeting in a corridor part again and a robot that
+    /// stands its ground is not pressed forever. Returns true when the robot blocked the walk.
     pub fn step(&mut self, dt: f32, robot: &Disc, others: &[Disc]) -> bool {
         let start = self.disc.pos;
         let mut left = self.speed * dt;
@@ -273,7 +273,11 @@ impl Pedestrian {
             let (pos, hit) = Physics::sweep_against(&self.disc, delta, robot);
             let moved = Disc { pos, ..self.disc };
             let in_way = |o: &Disc| moved.gap(o) < PED_GAP && moved.gap(o) < self.disc.gap(o);
-            if others.iter().any(in_way) {
+            if hit || others.iter().any(in_way) {
+                if hit {
+                    self.disc.pos = pos;
+                    blocked = true;
+                }
                 self.waited += 1;
                 if self.waited >= PATIENCE {
                     self.waited = 0;
@@ -283,10 +287,6 @@ impl Pedestrian {
             }
             self.waited = 0;
             self.disc.pos = pos;
-            if hit {
-                blocked = true;
-                break;
-            }
             left -= hop;
             if hop >= d {
                 self.advance_target();
@@ -294,5 +294,56 @@ impl Pedestrian {
         }
         self.vel = (self.disc.pos - start) / dt;
         blocked
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pedestrian walking a line through a robot that never moves.
+    fn walker_towards_robot() -> (Pedestrian, Disc) {
+        let disc = Disc {
+            pos: Vec2::new(0.0, 0.0),
+            radius: 0.25,
+            height: PEDESTRIAN_HEIGHT,
+        };
+        let ped = Pedestrian {
+            disc,
+            vel: Vec2::ZERO,
+            speed: 1.0,
+            pattern: Pattern::BackAndForth,
+            shirt: [0; 3],
+            route: vec![Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0)],
+            looped: false,
+            next: 1,
+            forward: true,
+            waited: 0,
+        };
+        let robot = Disc {
+            pos: Vec2::new(1.5, 0.0),
+            radius: 0.18,
+            height: 0.88,
+        };
+        (ped, robot)
+    }
+
+    #[test]
+    fn a_pedestrian_blocked_by_the_robot_turns_back() {
+        let (mut ped, robot) = walker_towards_robot();
+        let blocked: Vec<bool> = (0..12).map(|_| ped.step(0.25, &robot, &[])).collect();
+        let first = blocked
+            .iter()
+            .position(|&b| b)
+            .expect("walks into the robot");
+        let run = blocked[first..].iter().take_while(|&&b| b).count();
+        assert_eq!(run, PATIENCE, "{blocked:?}");
+        assert!(!ped.forward, "turned back");
+        assert!(!ped.step(0.25, &robot, &[]));
+        assert!(
+            ped.disc.gap(&robot) > 0.5,
+            "walked away: {:?}",
+            ped.disc.pos
+        );
     }
 }
