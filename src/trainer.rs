@@ -237,7 +237,10 @@ impl<'a, A: Agent> Trainer<'a, A> {
 
         while self.state.update < last {
             self.apply_pending_stage()?;
+            let rollout_start = Instant::now();
             let (rollout, mut rollout_scalars) = self.collect_rollout();
+            let rollout_s = rollout_start.elapsed().as_secs_f64();
+            let update_start = Instant::now();
             let progress_done = (self.state.env_steps as f64 / cfg.total_steps as f64).min(1.0);
             let sched = Schedules {
                 learning_rate: cfg.lr_schedule.at(cfg.learning_rate, progress_done),
@@ -264,6 +267,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             })?;
             self.model = model;
             self.state.update += 1;
+            let update_s = update_start.elapsed().as_secs_f64();
 
             scalars = stats.scalars;
             scalars.append(&mut rollout_scalars);
@@ -273,6 +277,9 @@ impl<'a, A: Agent> Trainer<'a, A> {
                 "time/fps".into(),
                 (self.state.env_steps - start_steps) as f64 / elapsed.max(1e-9),
             );
+            // Where the wall time goes: acting + stepping vs the PPO update.
+            scalars.insert("time/rollout_s".into(), rollout_s);
+            scalars.insert("time/update_s".into(), update_s);
             scalars.insert(
                 "curriculum/stage".into(),
                 self.state.curriculum.stage as f64,

@@ -39,14 +39,16 @@ fn run(
     train(exp, &opts)
 }
 
-/// metrics.jsonl without the wall-clock scalar.
+/// metrics.jsonl without the wall-clock scalars (`time/…`).
 fn metrics(dir: &Path) -> Vec<serde_json::Value> {
     std::fs::read_to_string(dir.join("metrics.jsonl"))
         .unwrap()
         .lines()
         .map(|l| {
             let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
-            v.as_object_mut().unwrap().remove("time/fps");
+            v.as_object_mut()
+                .unwrap()
+                .retain(|k, _| !k.starts_with("time/"));
             v
         })
         .collect()
