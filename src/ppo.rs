@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use hwmrl_agents::tensor::{float_tensor, mask_tensor, to_vec};
+use hwmrl_agents::tensor::{float_tensor, int_tensor, to_vec};
 use hwmrl_agents::Agent;
 use rand::Rng;
 
@@ -68,35 +68,37 @@ pub fn update<A: Agent>(
             let mut approx_kls = Vec::new();
 
             for (h, (spec, out)) in heads.iter().zip(eval.heads).enumerate() {
-                let hb = rollout.head_batch(mb, h);
-                let n_acted = hb.acted.iter().filter(|&&a| a).count();
-                if n_acted == 0 {
+                // Only the steps where the head acted enter its loss, so an agent may leave
+                // the others uncomputed (any finite value).
+                let all = rollout.head_batch(mb, h);
+                let rows: Vec<usize> = (0..all.acted.len()).filter(|&i| all.acted[i]).collect();
+                if rows.is_empty() {
                     continue;
                 }
-                // Heads that acted on every sample need no mask (the common case).
-                let mask = (n_acted < hb.acted.len()).then(|| mask_tensor(&hb.acted, &device));
-                let masked_mean = |x: Tensor<1>| match &mask {
-                    Some(m) => (x * m.clone()).sum() / n_acted as f32,
-                    None => x.mean(),
+                let keep = |x: Tensor<1>| match rows.len() == all.acted.len() {
+                    true => x,
+                    false => x.select(0, int_tensor(&rows, &device)),
                 };
+                let hb = all.only(&rows);
                 let adv = float_tensor(advantages(&hb, cfg.normalize_advantage), &device);
 
                 // Clipped surrogate objective.
-                let log_ratio = out.log_prob - float_tensor(hb.old_log_prob.clone(), &device);
+                let log_ratio = keep(out.log_prob) - float_tensor(hb.old_log_prob.clone(), &device);
                 let ratio = log_ratio.clone().exp();
                 let pg1 = adv.clone() * ratio.clone();
                 let pg2 = adv * ratio.clamp(1.0 - clip, 1.0 + clip);
-                let pg_loss = masked_mean(pg1.min_pair(pg2).neg());
+                let pg_loss = pg1.min_pair(pg2).neg().mean();
 
                 // Value loss, optionally on values clipped around the rollout's.
                 let old_v = float_tensor(hb.old_value.clone(), &device);
                 let value = match cfg.clip_range_vf {
-                    Some(c) => old_v.clone() + (out.value - old_v).clamp(-c, c),
-                    None => out.value,
+                    Some(c) => old_v.clone() + (keep(out.value) - old_v).clamp(-c, c),
+                    None => keep(out.value),
                 };
-                let v_loss =
-                    masked_mean((value - float_tensor(hb.ret.clone(), &device)).powf_scalar(2.0));
-                let entropy = masked_mean(out.entropy);
+                let v_loss = (value - float_tensor(hb.ret.clone(), &device))
+                    .powf_scalar(2.0)
+                    .mean();
+                let entropy = keep(out.entropy).mean();
 
                 let (kl, clipped) = ratio_stats(&to_vec(log_ratio.detach()), &hb.acted, clip);
                 let p = prefix(spec.name, heads.len());

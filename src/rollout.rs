@@ -177,6 +177,11 @@ impl Rollout {
                 .iter()
                 .map(|h| rows().map(|r| h.actions[flat(r)]).collect())
                 .collect(),
+            acted: self
+                .heads
+                .iter()
+                .map(|h| rows().map(|r| h.acted[flat(r)]).collect())
+                .collect(),
         }
     }
 
@@ -202,6 +207,20 @@ pub struct HeadBatch {
     pub advantage: Vec<f32>,
     pub ret: Vec<f32>,
     pub acted: Vec<bool>,
+}
+
+impl HeadBatch {
+    /// The samples at `rows` (indices into this batch).
+    pub fn only(&self, rows: &[usize]) -> HeadBatch {
+        let pick = |v: &[f32]| rows.iter().map(|&i| v[i]).collect();
+        HeadBatch {
+            old_log_prob: pick(&self.old_log_prob),
+            old_value: pick(&self.old_value),
+            advantage: pick(&self.advantage),
+            ret: pick(&self.ret),
+            acted: rows.iter().map(|&i| self.acted[i]).collect(),
+        }
+    }
 }
 
 /// (step, env) rows of one minibatch, time-major within sequences of `seq_len`.

@@ -103,6 +103,9 @@ pub struct TrainBatch {
     pub episode_start: Vec<bool>,
     /// Stored actions per head.
     pub actions: Vec<Vec<usize>>,
+    /// Per head, whether it acted at each row. The other rows stay out of the head's loss, so
+    /// `evaluate` may skip them (any finite value will do).
+    pub acted: Vec<Vec<bool>>,
 }
 
 impl TrainBatch {

@@ -107,7 +107,18 @@ fn evaluate_reproduces_act_log_probs_across_resets() {
     let (batch, stored) = rollout(&a, &spaces, 24, 2, 10);
     let eval = a.evaluate(&batch);
     for (h, (head, lp)) in eval.heads.iter().zip(&stored).enumerate() {
-        assert_close(lp, &to_vec(head.log_prob.clone()), &format!("head {h}"));
+        // Only the rows where a head acted enter its loss; evaluate may skip the others.
+        let acted = &batch.acted[h];
+        let only = |v: &[f32]| -> Vec<f32> {
+            v.iter()
+                .zip(acted)
+                .filter(|(_, &a)| a)
+                .map(|(x, _)| *x)
+                .collect()
+        };
+        let evaluated = to_vec(head.log_prob.clone());
+        assert!(acted.iter().filter(|&&a| a).count() >= 4, "head {h} acted");
+        assert_close(&only(lp), &only(&evaluated), &format!("head {h}"));
     }
     let e2e_cfg = PpoE2eConfig {
         encoder: small().encoder,

@@ -2,6 +2,7 @@
 //! sub-goal choice → low-level actions, with the composite loss of eq. 9.
 
 use burn::prelude::*;
+use burn::tensor::IndexingUpdateOp;
 use hwmrl_envs::{Actions, Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
 
 use super::config::HwmConfig;
@@ -718,23 +719,46 @@ impl Agent for HwmAgent {
                 .squeeze_dim::<2>(2);
             aux.push(("latent", masked_mean(se, lab("latent_mask", k))));
         }
-        if self.global.is_some() {
-            let g = self.graph_batch(&batch.extras, rows, &device);
+        let acted_high = self.global.is_some() && batch.acted[0].iter().any(|&a| a);
+        if self.global.is_some() && !acted_high {
+            let zeros = || Tensor::zeros([rows], &device);
+            heads.push(HeadEval {
+                log_prob: zeros(),
+                entropy: zeros(),
+                value: zeros(),
+            });
+        }
+        if acted_high {
+            // The high level acted on few steps (every M, or on an event); only those enter
+            // its loss, so its graph, GAT and Q_h run on those rows alone.
+            let acted: Vec<usize> = (0..rows).filter(|&i| batch.acted[0][i]).collect();
+            let idx = int_tensor(&acted, &device);
+            let pick = |x: Tensor<2>| x.select(0, idx.clone());
+            let g = self.graph_batch(&batch.extras.select_rows(&acted), acted.len(), &device);
             let out = self
                 .high_forward(
-                    h.clone(),
-                    field_tensor(&batch.obs, fields.goal, 1.0, &device),
+                    pick(h.clone()),
+                    pick(field_tensor(&batch.obs, fields.goal, 1.0, &device)),
                     g,
-                    local.as_ref(),
-                    ex("alpha", 1).squeeze_dim::<1>(1),
-                    ex("beta", 1).squeeze_dim::<1>(1),
+                    local.as_ref().map(|p| p.rows(idx.clone())).as_ref(),
+                    pick(ex("alpha", 1)).squeeze_dim::<1>(1),
+                    pick(ex("beta", 1)).squeeze_dim::<1>(1),
                 )
                 .expect("global model and high head");
-            let (log_prob, entropy) = log_prob_entropy(out.logits, &batch.actions[0]);
+            let chosen: Vec<usize> = acted.iter().map(|&i| batch.actions[0][i]).collect();
+            let (log_prob, entropy) = log_prob_entropy(out.logits, &chosen);
+            let spread = |x: Tensor<1>| {
+                Tensor::zeros([rows], &device).select_assign(
+                    0,
+                    idx.clone(),
+                    x,
+                    IndexingUpdateOp::Add,
+                )
+            };
             heads.push(HeadEval {
-                log_prob,
-                entropy,
-                value: out.value,
+                log_prob: spread(log_prob),
+                entropy: spread(entropy),
+                value: spread(out.value),
             });
         }
         let (logits, value) = self.low.forward(self.low_input(h, subgoal, local.as_ref()));

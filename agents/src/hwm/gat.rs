@@ -40,15 +40,13 @@ impl GatLayer {
     /// `x` [B, N, F_in], `adj` [B, N, N] with w_ij > 0 where j is a neighbour of i (the
     /// diagonal, weight 1, is added here). Returns [B, N, F_out].
     pub fn forward(&self, x: Tensor<3>, adj: Tensor<3>) -> Tensor<3> {
-        let [b, n, _] = x.dims();
-        let wh = x.matmul(self.weight.val().unsqueeze::<3>().repeat_dim(0, b));
-        let d = wh.dims()[2];
-        let src = wh
-            .clone()
-            .matmul(self.a_src.val().unsqueeze::<3>().repeat_dim(0, b)); // [B,N,1]
-        let dst = wh
-            .clone()
-            .matmul(self.a_dst.val().unsqueeze::<3>().repeat_dim(0, b)); // [B,N,1]
+        let [b, n, f] = x.dims();
+        // Shared weights as one [B·N, F] product, not a weight copy per graph.
+        let wh = x.reshape([b * n, f]).matmul(self.weight.val());
+        let d = wh.dims()[1];
+        let src = wh.clone().matmul(self.a_src.val()).reshape([b, n, 1]);
+        let dst = wh.clone().matmul(self.a_dst.val()).reshape([b, n, 1]);
+        let wh = wh.reshape([b, n, d]);
         let e = leaky_relu(src + dst.swap_dims(1, 2), NEGATIVE_SLOPE); // [B,N,N]
         let eye: Tensor<3> = Tensor::<2>::eye(n, &e.device()).unsqueeze::<3>();
         let weights = adj + eye;

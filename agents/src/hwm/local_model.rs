@@ -36,6 +36,17 @@ pub struct LocalPrediction {
     pub risk: Tensor<2>,
 }
 
+impl LocalPrediction {
+    /// The predictions of the rows `idx`.
+    pub fn rows(&self, idx: Tensor<1, Int>) -> LocalPrediction {
+        LocalPrediction {
+            latents: self.latents.clone().select(0, idx.clone()),
+            feasibility: self.feasibility.clone().select(0, idx.clone()),
+            risk: self.risk.clone().select(0, idx),
+        }
+    }
+}
+
 impl LocalModel {
     /// `d_in`: width of one history step (latent + one-hot action).
     pub fn new(
@@ -70,17 +81,19 @@ impl LocalModel {
             .flat_map(|k| [directions::angle(k).cos(), directions::angle(k).sin()])
             .collect();
         let dirs = Tensor::<2>::from_data(TensorData::new(dirs, [NUM_DIRECTIONS, 2]), &device);
-        // Every (row, direction) pair: [rows * 8, hidden + 2].
-        let hs = h
-            .clone()
-            .unsqueeze_dim::<3>(1)
-            .repeat_dim(1, NUM_DIRECTIONS);
-        let ds = dirs.unsqueeze::<3>().repeat_dim(0, rows);
-        let pair =
-            Tensor::cat(vec![hs, ds], 2).reshape([rows * NUM_DIRECTIONS, self.cell.size() + 2]);
+        // The hidden layer of every (row, direction) pair, W [h ‖ d] + b = W_h h + (W_d d + b):
+        // the state part once per row, broadcast over the 8 directions.
+        let (size, w) = (self.cell.size(), self.dir_hidden.weight.val());
+        let hid = w.dims()[1];
+        let per_row = h.clone().matmul(w.clone().narrow(0, 0, size));
+        let mut per_dir = dirs.matmul(w.narrow(0, size, 2));
+        if let Some(b) = &self.dir_hidden.bias {
+            per_dir = per_dir + b.val().unsqueeze::<2>();
+        }
+        let pair = per_row.unsqueeze_dim::<3>(1) + per_dir.unsqueeze::<3>();
         let out = self
             .dir_out
-            .forward(relu(self.dir_hidden.forward(pair)))
+            .forward(relu(pair).reshape([rows * NUM_DIRECTIONS, hid]))
             .reshape([rows, NUM_DIRECTIONS, 2]);
         LocalPrediction {
             latents: self.latent.forward(h),

@@ -151,6 +151,7 @@ pub fn rollout<A: Agent>(
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut actions: Vec<Vec<Vec<usize>>> = vec![Vec::new(); agent.heads().len()];
     let mut log_probs: Vec<Vec<f32>> = vec![Vec::new(); agent.heads().len()];
+    let mut acted: Vec<Vec<bool>> = vec![Vec::new(); agent.heads().len()];
     for t in 0..steps {
         let (o, i) = step(spaces, envs, t);
         let s = vec![t % episode == 0; envs];
@@ -158,6 +159,7 @@ pub fn rollout<A: Agent>(
         for (h, a) in act.heads.iter().enumerate() {
             actions[h].push(a.action.clone());
             log_probs[h].extend_from_slice(&a.log_prob);
+            acted[h].extend_from_slice(&a.acted);
         }
         obs.push(o);
         info.push(i);
@@ -182,6 +184,7 @@ pub fn rollout<A: Agent>(
         labels: gather(&labels),
         episode_start: starts.concat(),
         actions: actions.into_iter().map(|a| a.concat()).collect(),
+        acted,
     };
     (batch, log_probs)
 }
