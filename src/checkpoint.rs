@@ -40,13 +40,15 @@ pub fn checkpoints_dir(run_dir: &Path) -> PathBuf {
     run_dir.join("checkpoints")
 }
 
-/// Write checkpoint `name` (e.g. `update-000050`) and point `latest` at it.
+/// Write checkpoint `name` (e.g. `update-000050`), point `latest` at it, then delete all but
+/// the `keep` newest (names sort by update).
 pub fn save<M: Module, S: Serialize>(
     run_dir: &Path,
     name: &str,
     model: &M,
     optim: &ModuleOptimizer,
     state: &S,
+    keep: usize,
 ) -> Result<PathBuf, CheckpointError> {
     let dir = checkpoints_dir(run_dir);
     let final_dir = dir.join(name);
@@ -77,7 +79,22 @@ pub fn save<M: Module, S: Serialize>(
     std::fs::write(&latest_tmp, name).map_err(io(&latest_tmp))?;
     let latest = dir.join("latest");
     std::fs::rename(&latest_tmp, &latest).map_err(io(&latest))?;
+    prune(&dir, keep.max(1))?;
     Ok(final_dir)
+}
+
+fn prune(dir: &Path, keep: usize) -> Result<(), CheckpointError> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map_err(io(dir))?
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.starts_with("update-"))
+        .collect();
+    names.sort();
+    for old in &names[..names.len().saturating_sub(keep)] {
+        let path = dir.join(old);
+        std::fs::remove_dir_all(&path).map_err(io(&path))?;
+    }
+    Ok(())
 }
 
 /// The directory of the newest checkpoint of a run.

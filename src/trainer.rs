@@ -453,6 +453,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             &self.model,
             &self.optim,
             &self.state,
+            self.exp.trainer.keep_checkpoints,
         )?;
         self.state.env = None;
         self.last_checkpoint = Some(path);

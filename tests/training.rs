@@ -150,6 +150,24 @@ fn a_non_finite_loss_stops_training_and_keeps_the_last_good_checkpoint() {
 }
 
 #[test]
+fn only_the_newest_checkpoints_are_kept() {
+    let tmp = common::tempdir();
+    let exp = experiment(
+        &common::tiny_cartpole("{name: mlp}"),
+        &["trainer.checkpoint_every=1", "trainer.keep_checkpoints=2"],
+    );
+    run(&exp, tmp.path(), false, Some(5)).unwrap();
+    let mut kept: Vec<String> = std::fs::read_dir(tmp.path().join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    kept.sort();
+    assert_eq!(kept, ["latest", "update-000004", "update-000005"]);
+    let rest = run(&exp, tmp.path(), true, Some(1)).unwrap();
+    assert_eq!(rest.updates, 6);
+}
+
+#[test]
 fn a_curriculum_advances_and_logs_its_stage() {
     let tmp = common::tempdir();
     let yaml = common::tiny_cartpole("{name: mlp}")

@@ -111,6 +111,8 @@ pub struct TrainerConfig {
     pub seq_len: Option<usize>,
     /// Write a checkpoint every this many updates (and at the end).
     pub checkpoint_every: usize,
+    /// Keep only the newest this many checkpoints (the latest is always kept).
+    pub keep_checkpoints: usize,
     /// Episodes averaged in `rollout/ep_rew_mean` and the curriculum's windows.
     pub stats_window: usize,
 }
@@ -137,6 +139,7 @@ impl Default for TrainerConfig {
             adam_eps: 1e-5,
             seq_len: None,
             checkpoint_every: 50,
+            keep_checkpoints: 3,
             stats_window: 100,
         }
     }
@@ -294,6 +297,7 @@ impl Validate for TrainerConfig {
             })?;
         }
         at_least_one("trainer.checkpoint_every", self.checkpoint_every)?;
+        at_least_one("trainer.keep_checkpoints", self.keep_checkpoints)?;
         at_least_one("trainer.stats_window", self.stats_window)
     }
 }
