@@ -1,5 +1,7 @@
 # PPO for navigation on the CPU preset: 16 envs x 64 steps per update, recurrent minibatches
-# of 16-step chunks, DD-PPO-like coefficients.
+# of 16-step chunks, DD-PPO-like coefficients (2 epochs, lr 2.5e-4). One epoch at lr 4e-4 trains
+# hwm 1.55x faster and as well, but collapses ppo_e2e onto STOP within 30k steps (entropy 0 by
+# 50k, seed 0), so the shared trainer keeps 2 epochs.
 trainer:
   total_steps: 2000000
   n_steps: 64
@@ -16,4 +18,5 @@ trainer:
   vf_coef: 0.5
   max_grad_norm: 0.5
   checkpoint_every: 20
+  keep_checkpoints: 3
   stats_window: 100
