@@ -65,7 +65,7 @@ pub fn bench_train(
         let start = Instant::now();
         let summary = train(&exp, &opts)?;
         let wall_s = start.elapsed().as_secs_f64();
-        let report = evaluate(&exp, &exp.env, dir.path(), episodes, 1_000 + seed)?;
+        let report = evaluate(&exp, &exp.env, dir.path(), episodes, 1_000 + seed, None)?;
         runs.push(SeedRun {
             seed,
             wall_s,

@@ -2,10 +2,12 @@
 //! spread evenly over the envs (as SB3's `evaluate_policy`, so short episodes are not favoured).
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
 
 use burn::prelude::*;
-use hwmrl_agents::{ActMode, Agent, Spaces, WithAgent};
+use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
 use hwmrl_envs::VecEnv;
 use serde::Serialize;
 
@@ -40,13 +42,16 @@ pub struct EvalReport {
 }
 
 /// Evaluate `run_dir`'s latest checkpoint of `exp` on the env `env` (the run's env, possibly
-/// with evaluation overrides such as another split or scenario).
+/// with evaluation overrides such as another split or scenario). With `trace`, every step of
+/// every counted episode is written there as one JSON line: `env`, `episode` (per env), `step`
+/// and the agent's record of the step (for `hwm`: sub-goal, Q_h, r̂, q̂, S, α, β, graph).
 pub fn evaluate(
     exp: &Experiment,
     env: &EnvConfig,
     run_dir: &Path,
     episodes: usize,
     seed: u64,
+    trace: Option<&Path>,
 ) -> Result<EvalReport, TrainError> {
     let ckpt = checkpoint::latest(run_dir)?;
     let mut venv = make_vec_env(env)?;
@@ -64,6 +69,7 @@ pub fn evaluate(
             venv,
             episodes,
             ckpt: &ckpt,
+            trace,
         },
     )??;
     let mut summary = BTreeMap::new();
@@ -97,6 +103,39 @@ struct Episodes<'a> {
     venv: VecEnv,
     episodes: usize,
     ckpt: &'a Path,
+    trace: Option<&'a Path>,
+}
+
+/// JSON lines written to a temporary file, renamed into place when complete.
+struct TraceFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    out: BufWriter<File>,
+}
+
+impl TraceFile {
+    fn create(path: &Path) -> Result<Self, TrainError> {
+        let tmp = path.with_extension("jsonl.tmp");
+        let file = File::create(&tmp).map_err(|e| io_error(&tmp, e))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            tmp,
+            out: BufWriter::new(file),
+        })
+    }
+
+    fn write(&mut self, line: &serde_json::Value) -> Result<(), TrainError> {
+        writeln!(self.out, "{line}").map_err(|e| io_error(&self.tmp, e))
+    }
+
+    fn finish(mut self) -> Result<(), TrainError> {
+        self.out.flush().map_err(|e| io_error(&self.tmp, e))?;
+        std::fs::rename(&self.tmp, &self.path).map_err(|e| io_error(&self.path, e))
+    }
+}
+
+fn io_error(path: &Path, e: std::io::Error) -> TrainError {
+    TrainError::Io(format!("{}: {e}", path.display()))
 }
 
 impl WithAgent for Episodes<'_> {
@@ -111,8 +150,17 @@ impl WithAgent for Episodes<'_> {
         let mut starts = vec![true; n];
         let (mut returns, mut lengths, mut metrics) =
             (Vec::new(), Vec::new(), BTreeMap::<String, Vec<f64>>::new());
+        let mut trace = self.trace.map(TraceFile::create).transpose()?;
+        let mut steps = vec![0usize; n];
         while counts.iter().zip(&targets).any(|(c, t)| c < t) {
             let act = agent.act(self.venv.obs(), &starts, &mut memory, ActMode::Greedy);
+            if let Some(file) = trace.as_mut() {
+                for (e, record) in memory.trace().into_iter().enumerate() {
+                    if counts[e] < targets[e] {
+                        file.write(&trace_line(e, counts[e], steps[e], record))?;
+                    }
+                }
+            }
             self.venv.step(&act.env_actions);
             for ep in self.venv.finished() {
                 if counts[ep.env] < targets[ep.env] {
@@ -127,7 +175,29 @@ impl WithAgent for Episodes<'_> {
             starts = (0..n)
                 .map(|i| self.venv.terminated()[i] || self.venv.truncated()[i])
                 .collect();
+            for (s, &done) in steps.iter_mut().zip(&starts) {
+                *s = if done { 0 } else { *s + 1 };
+            }
+        }
+        if let Some(file) = trace {
+            file.finish()?;
         }
         Ok((returns, lengths, metrics))
     }
+}
+
+/// One trace line: where it belongs, then the agent's record.
+fn trace_line(
+    env: usize,
+    episode: usize,
+    step: usize,
+    record: serde_json::Value,
+) -> serde_json::Value {
+    let mut line = serde_json::json!({"env": env, "episode": episode, "step": step});
+    if let (Some(l), serde_json::Value::Object(r)) = (line.as_object_mut(), record) {
+        for (k, v) in r {
+            l.entry(k).or_insert(v);
+        }
+    }
+    line
 }

@@ -15,6 +15,7 @@ pub mod grad;
 pub mod logging;
 pub mod ppo;
 pub mod progress;
+pub mod replay;
 pub mod rollout;
 pub mod stats;
 pub mod trainer;

@@ -112,6 +112,26 @@ enum Command {
         /// Override keys of the run's env for evaluation, e.g. `--set env.num_envs=4`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
+        /// Write every step's agent record (sub-goal, parts of S, r̂, q̂, …) to this JSONL file.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+    },
+    /// Navigation: replay one greedy episode of a run as a trace (JSONL) and a top-down PNG
+    /// with the path, graph nodes, sub-goals and predicted risk.
+    Replay {
+        #[arg(long)]
+        run_dir: PathBuf,
+        /// The episode: the seed the env is reset with.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        split: Option<String>,
+        #[arg(long)]
+        scenario: Option<String>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
     },
 }
 
@@ -281,23 +301,22 @@ fn run(cli: Cli) -> Result<(), Failure> {
             json,
             split,
             scenario,
-            mut sets,
+            sets,
+            trace,
         } => {
-            for (key, value) in [
-                ("env.nav.split", split),
-                ("env.nav.obstacles.preset", scenario),
-            ] {
-                if let Some(v) = value {
-                    sets.push(format!("{key}={v}"));
-                }
-            }
-            let loaded: Loaded<Experiment> = config::load(&run_dir.join("config.yaml"), &sets)?;
+            let loaded = run_config(&run_dir, split, scenario, sets)?;
             if episodes == 0 {
                 return Err(fail(2, "--episodes: must be >= 1"));
             }
-            let report =
-                hwmrl::eval::evaluate(&loaded.config, &loaded.config.env, &run_dir, episodes, seed)
-                    .map_err(|e| fail(1, e))?;
+            let report = hwmrl::eval::evaluate(
+                &loaded.config,
+                &loaded.config.env,
+                &run_dir,
+                episodes,
+                seed,
+                trace.as_deref(),
+            )
+            .map_err(|e| fail(1, e))?;
             if json {
                 println!(
                     "{}",
@@ -314,7 +333,57 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
+        Command::Replay {
+            run_dir,
+            seed,
+            split,
+            scenario,
+            out,
+            sets,
+        } => {
+            let loaded = run_config(&run_dir, split, scenario, sets)?;
+            let exp = &loaded.config;
+            let Some(nav) = exp.env.nav.as_ref().filter(|_| exp.env.id == "nav") else {
+                return Err(fail(
+                    2,
+                    format!(
+                        "{}: env.id: replay needs the navigation env (`nav`), got `{}`",
+                        run_dir.join("config.yaml").display(),
+                        exp.env.id
+                    ),
+                ));
+            };
+            let report =
+                hwmrl::replay::replay(exp, nav, &run_dir, seed, &out).map_err(|e| fail(1, e))?;
+            println!(
+                "{} steps ({}): {} and {}",
+                report.steps,
+                if report.success { "success" } else { "failure" },
+                report.trace.display(),
+                report.image.display()
+            );
+            Ok(())
+        }
     }
+}
+
+/// A run's stored config with evaluation overrides: `--split` and `--scenario` are shorthands
+/// for `--set env.nav.split=…` and `--set env.nav.obstacles.preset=…`.
+fn run_config(
+    run_dir: &std::path::Path,
+    split: Option<String>,
+    scenario: Option<String>,
+    mut sets: Vec<String>,
+) -> Result<Loaded<Experiment>, Failure> {
+    for (key, value) in [
+        ("env.nav.split", split),
+        ("env.nav.obstacles.preset", scenario),
+    ] {
+        if let Some(v) = value {
+            sets.push(format!("{key}={v}"));
+        }
+    }
+    Ok(config::load(&run_dir.join("config.yaml"), &sets)?)
 }
 
 /// The `env.nav` section of a config whose env is the navigation world.

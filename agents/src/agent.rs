@@ -151,6 +151,11 @@ pub trait Memory: Send {
     /// The whole memory, for checkpoints (exact resumption).
     fn snapshot(&self) -> serde_json::Value;
     fn restore(&mut self, state: &serde_json::Value) -> Result<(), String>;
+    /// Per env, an interpretable record of the last `act` (the evaluation trace); none by
+    /// default.
+    fn trace(&self) -> Vec<serde_json::Value> {
+        Vec::new()
+    }
 }
 
 /// An agent: a burn module plus the rollout-time logic around it.

@@ -304,3 +304,19 @@ fn the_semantic_label_describes_the_observation_acted_on() {
     );
     assert_eq!(sem_left, sem_right, "both label the same starting view");
 }
+
+#[test]
+fn the_start_frame_maps_the_pose_back_to_the_world() {
+    let mut env = NavEnv::new(&cfg(ObstaclePreset::Static, Family::Apartment)).unwrap();
+    let mut obs = ObsBatch::zeros(env.observation_space(), 1);
+    let mut info = ObsBatch::zeros(env.info_space(), 1);
+    env.reset(Some(11), &mut obs.row_mut(0));
+    let pose = env.observation_space().index_of("pose").unwrap();
+    for a in [1, 1, 2, 1, 1, 3, 3, 1, 1] {
+        env.step(Action::Discrete(a), &mut obs.row_mut(0), &mut info.row_mut(0));
+        let p = obs.fields[pose].to_f32();
+        let world = env.start_frame_to_world([p[0], p[1]]).unwrap();
+        let robot = env.episode().unwrap().pos;
+        assert!(world.distance(robot) < 1e-4, "{world:?} vs {robot:?}");
+    }
+}

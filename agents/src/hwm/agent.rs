@@ -265,6 +265,7 @@ struct Subgoal {
     node: usize,
     dist: f32,
     bearing: f32,
+    decided: bool,
     switched: bool,
 }
 
@@ -503,6 +504,7 @@ impl Agent for HwmAgent {
                     node: st.subgoal,
                     dist,
                     bearing,
+                    decided: need,
                     switched: need && old != st.subgoal,
                 });
                 let slice = |v: &Option<Vec<f32>>| {
@@ -510,6 +512,8 @@ impl Agent for HwmAgent {
                         .map_or(Vec::new(), |v| v[e * n..(e + 1) * n].to_vec())
                 };
                 trace.push(TraceStep {
+                    nodes: graph.nodes.iter().map(|node| node.pos).collect(),
+                    node_kinds: graph.nodes.iter().map(|node| node.kind).collect(),
                     q_h: q_h[e * n..(e + 1) * n].to_vec(),
                     risk: slice(&node_risk),
                     feasibility: slice(&node_feas),
@@ -526,6 +530,7 @@ impl Agent for HwmAgent {
                     node: 0,
                     dist: d,
                     bearing: s.atan2(c),
+                    decided: false,
                     switched: false,
                 });
                 trace.push(TraceStep::default());
@@ -565,9 +570,11 @@ impl Agent for HwmAgent {
         for (e, t) in trace.iter_mut().enumerate() {
             let s = &subgoals[e];
             t.env = e;
+            t.pose = [pose[e * 3], pose[e * 3 + 1], pose[e * 3 + 2]];
             t.subgoal = s.node;
             t.subgoal_dist = s.dist;
             t.subgoal_bearing = s.bearing;
+            t.decided = s.decided;
             t.switched = s.switched;
             t.alpha = alpha[e];
             t.beta = beta[e];

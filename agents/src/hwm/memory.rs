@@ -61,6 +61,12 @@ impl Memory for HwmMemory {
     fn snapshot(&self) -> serde_json::Value {
         serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
     }
+    fn trace(&self) -> Vec<serde_json::Value> {
+        self.trace
+            .iter()
+            .map(|t| serde_json::to_value(t).unwrap_or_default())
+            .collect()
+    }
     fn restore(&mut self, state: &serde_json::Value) -> Result<(), String> {
         let m: HwmMemory = serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
         if m.envs.len() != self.envs.len() || m.fresh != self.fresh {

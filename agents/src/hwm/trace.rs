@@ -4,13 +4,24 @@ use std::io::{BufRead, Write};
 
 use serde::{Deserialize, Serialize};
 
+use super::graph::NodeKind;
+
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TraceStep {
     pub env: usize,
+    /// The robot's pose (x, y, heading) in the episode's start frame, as observed.
+    pub pose: [f32; 3],
+    /// Graph node positions in the start frame (node 0 is the goal; empty without a global
+    /// model).
+    pub nodes: Vec<[f32; 2]>,
+    pub node_kinds: Vec<NodeKind>,
     /// Chosen sub-goal node (0 = the goal) and its position relative to the robot.
     pub subgoal: usize,
     pub subgoal_dist: f32,
     pub subgoal_bearing: f32,
+    /// The high level decided this step (every M steps, or the sub-goal was reached or
+    /// blocked); `switched`: and picked another node.
+    pub decided: bool,
     pub switched: bool,
     pub alpha: f32,
     pub beta: f32,

@@ -8,8 +8,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::config::NavConfig;
 use super::error::NavError;
-use super::geom::from_heading;
-use super::render::{draw_map, MapView};
+use super::geom::{from_heading, Vec2};
+use super::render::{draw_map, MapView, Overlay};
 use super::scene::{Category, CATEGORIES};
 use super::NavEnv;
 use crate::{Action, Buffer, Env, ObsBatch};
@@ -49,6 +49,11 @@ impl NavEnv {
 
     /// Write the current map (with trajectory) as PNG.
     pub fn save_map(&self, path: &Path) -> Result<(), NavError> {
+        self.save_map_with(path, None)
+    }
+
+    /// Write the current map with an agent's annotations (a replay) as PNG.
+    pub fn save_map_with(&self, path: &Path, overlay: Option<&Overlay>) -> Result<(), NavError> {
         let (Some(w), Some(ep)) = (self.world(), self.episode()) else {
             return Err(NavError::InvalidScene(
                 "no episode to draw (reset first)".into(),
@@ -67,8 +72,16 @@ impl NavEnv {
             success_distance: self.config().success_distance,
             pedestrians: &peds,
             trajectory: &ep.trajectory,
+            overlay,
         };
         save(draw_map(&w.scene, &view, 40.0).save(path), path)
+    }
+
+    /// A point of the episode's start frame (where `pose` is measured) in world coordinates.
+    pub fn start_frame_to_world(&self, p: [f32; 2]) -> Option<Vec2> {
+        let spec = &self.episode()?.spec;
+        let (s, c) = spec.heading.sin_cos();
+        Some(spec.start + Vec2::new(c * p[0] - s * p[1], s * p[0] + c * p[1]))
     }
 }
 

@@ -5,7 +5,7 @@ mod grid;
 mod topdown;
 
 pub use column::{Frame, PedView, Renderer};
-pub use topdown::{draw_map, MapView};
+pub use topdown::{draw_map, MapView, Overlay};
 
 /// Encode a planar depth (m) as u16: `depth_min` → 0, `depth_max` → 65535, clipped.
 #[inline]

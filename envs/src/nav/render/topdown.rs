@@ -15,6 +15,20 @@ pub struct MapView<'a> {
     /// (position, radius, velocity).
     pub pedestrians: &'a [(Vec2, f32, Vec2)],
     pub trajectory: &'a [Vec2],
+    /// An agent's annotations (the replay of an episode).
+    pub overlay: Option<&'a Overlay>,
+}
+
+/// An agent's annotations of an episode, in world coordinates.
+#[derive(Clone, Debug, Default)]
+pub struct Overlay {
+    /// The robot's positions, each with the risk predicted there in [0, 1] (colours the path
+    /// from green to red).
+    pub path: Vec<(Vec2, f32)>,
+    /// Graph nodes at the end of the episode, with their colour.
+    pub nodes: Vec<(Vec2, [u8; 3])>,
+    /// Sub-goal decisions: where the robot was and the node it chose.
+    pub subgoals: Vec<(Vec2, Vec2)>,
 }
 
 struct Canvas {
@@ -111,8 +125,26 @@ pub fn draw_map(scene: &Scene, view: &MapView, scale: f32) -> RgbImage {
             },
         );
     }
-    for pair in view.trajectory.windows(2) {
-        cv.line(pair[0], pair[1], 2.0, [255, 150, 20]);
+    match view.overlay {
+        None => {
+            for pair in view.trajectory.windows(2) {
+                cv.line(pair[0], pair[1], 2.0, [255, 150, 20]);
+            }
+        }
+        Some(o) => {
+            for &(from, node) in &o.subgoals {
+                cv.line(from, node, 1.0, [240, 220, 60]);
+                cv.disc(node, 0.09, [240, 220, 60]);
+            }
+            for &(p, c) in &o.nodes {
+                cv.disc(p, 0.06, c);
+            }
+            for pair in o.path.windows(2) {
+                let r = pair[1].1.clamp(0.0, 1.0);
+                let c = [(255.0 * r) as u8, (255.0 * (1.0 - r)) as u8, 40];
+                cv.line(pair[0].0, pair[1].0, 3.0, c);
+            }
+        }
     }
     cv.disc(view.goal, view.success_distance, [30, 200, 60]);
     cv.disc(view.goal, 0.08, [10, 90, 20]);

@@ -1,0 +1,155 @@
+//! `hwmrl replay`: one greedy episode of a run's latest checkpoint in the navigation world,
+//! written as the agent's trace (`trace.jsonl`, one line per step) and a top-down picture
+//! (`replay.png`): the path coloured by the risk r̂ predicted towards the sub-goal (green → red),
+//! the graph's nodes at the end (goal green, explored blue, key magenta, frontier grey), and
+//! every high-level decision as a yellow line to the chosen node.
+
+use std::path::{Path, PathBuf};
+
+use burn::prelude::*;
+use hwmrl_agents::hwm::graph::NodeKind;
+use hwmrl_agents::hwm::trace::{write_jsonl, TraceStep};
+use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
+use hwmrl_envs::nav::geom::Vec2;
+use hwmrl_envs::nav::render::Overlay;
+use hwmrl_envs::nav::{NavConfig, NavEnv};
+use hwmrl_envs::{Action, Actions, Env, ObsBatch};
+use serde::Serialize;
+
+use crate::checkpoint;
+use crate::config::Experiment;
+use crate::env_factory::EnvBuildError;
+use crate::trainer::TrainError;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ReplayReport {
+    pub steps: usize,
+    pub success: bool,
+    pub trace: PathBuf,
+    pub image: PathBuf,
+}
+
+/// Replay the episode `seed` of `nav` with the latest checkpoint of `run_dir` into `out`.
+pub fn replay(
+    exp: &Experiment,
+    nav: &NavConfig,
+    run_dir: &Path,
+    seed: u64,
+    out: &Path,
+) -> Result<ReplayReport, TrainError> {
+    let ckpt = checkpoint::latest(run_dir)?;
+    let env = NavEnv::new(nav).map_err(|e| EnvBuildError::Nav(e.to_string()))?;
+    let spaces = Spaces {
+        obs: env.observation_space().clone(),
+        action: env.action_space().clone(),
+        info: env.info_space().clone(),
+    };
+    std::fs::create_dir_all(out).map_err(|e| io_error(out, e))?;
+    exp.agent.build(
+        &spaces,
+        &Device::flex(),
+        Episode {
+            env,
+            ckpt: &ckpt,
+            seed,
+            out,
+        },
+    )?
+}
+
+struct Episode<'a> {
+    env: NavEnv,
+    ckpt: &'a Path,
+    seed: u64,
+    out: &'a Path,
+}
+
+impl WithAgent for Episode<'_> {
+    type Output = Result<ReplayReport, TrainError>;
+
+    fn run<A: Agent>(mut self, agent: A) -> Self::Output {
+        let agent = checkpoint::load_model(self.ckpt, agent)?;
+        let mut memory = agent.new_memory(1);
+        let mut obs = ObsBatch::zeros(self.env.observation_space(), 1);
+        let mut info = ObsBatch::zeros(self.env.info_space(), 1);
+        self.env.reset(Some(self.seed), &mut obs.row_mut(0));
+        let mut trace: Vec<TraceStep> = Vec::new();
+        let mut start = true;
+        let success = loop {
+            let act = agent.act(&obs, &[start], &mut memory, ActMode::Greedy);
+            start = false;
+            if let Some(record) = memory.trace().into_iter().next() {
+                trace.push(serde_json::from_value(record).unwrap_or_default());
+            }
+            let Actions::Discrete(a) = &act.env_actions else {
+                unreachable!("the navigation world has discrete actions")
+            };
+            let step = self.env.step(
+                Action::Discrete(a[0]),
+                &mut obs.row_mut(0),
+                &mut info.row_mut(0),
+            );
+            if step.done() {
+                break self
+                    .env
+                    .episode_metrics()
+                    .iter()
+                    .any(|&(k, v)| k == "success" && v > 0.5);
+            }
+        };
+        let trace_path = self.out.join("trace.jsonl");
+        let file = std::fs::File::create(&trace_path).map_err(|e| io_error(&trace_path, e))?;
+        write_jsonl(std::io::BufWriter::new(file), &trace)
+            .map_err(|e| TrainError::Io(format!("{}: {e}", trace_path.display())))?;
+        let image = self.out.join("replay.png");
+        let overlay = overlay(&self.env, &trace);
+        self.env
+            .save_map_with(&image, Some(&overlay))
+            .map_err(|e| TrainError::Io(e.to_string()))?;
+        Ok(ReplayReport {
+            steps: self.env.episode().map_or(0, |ep| ep.t),
+            success,
+            trace: trace_path,
+            image,
+        })
+    }
+}
+
+/// The trace's poses, nodes and sub-goals in world coordinates.
+fn overlay(env: &NavEnv, trace: &[TraceStep]) -> Overlay {
+    let world = |p: [f32; 2]| env.start_frame_to_world(p).unwrap_or(Vec2::new(0.0, 0.0));
+    let risk_at_subgoal = |t: &TraceStep| {
+        let d = hwmrl_agents::hwm::directions::nearest(t.subgoal_bearing);
+        t.risk_dirs.get(d).copied().unwrap_or(0.0)
+    };
+    let node_at = |t: &TraceStep| t.nodes.get(t.subgoal).map(|&p| world(p));
+    let colour = |k: &NodeKind| match k {
+        NodeKind::Goal => [30, 200, 60],
+        NodeKind::Explored => [120, 170, 255],
+        NodeKind::Key => [255, 120, 255],
+        NodeKind::Frontier => [200, 200, 200],
+    };
+    let last = trace.last();
+    Overlay {
+        path: trace
+            .iter()
+            .map(|t| (world([t.pose[0], t.pose[1]]), risk_at_subgoal(t)))
+            .collect(),
+        nodes: last.map_or(Vec::new(), |t| {
+            t.nodes
+                .iter()
+                .zip(&t.node_kinds)
+                .map(|(&p, k)| (world(p), colour(k)))
+                .collect()
+        }),
+        subgoals: trace
+            .iter()
+            .filter(|t| t.decided)
+            .filter_map(|t| Some((world([t.pose[0], t.pose[1]]), node_at(t)?)))
+            .collect(),
+    }
+}
+
+fn io_error(path: &Path, e: std::io::Error) -> TrainError {
+    TrainError::Io(format!("{}: {e}", path.display()))
+}

@@ -1,0 +1,131 @@
+//! The navigation agents through the CLI on a tiny budget: train `hwm` for one update, then
+//! `eval --trace` (a JSONL line per step of every counted episode) and `replay` (trace + PNG).
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::Command;
+
+use hwmrl_agents::hwm::trace::{read_jsonl, TraceStep};
+
+fn hwmrl(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_hwmrl"))
+        .args(args)
+        .current_dir(common::workspace())
+        .output()
+        .expect("run hwmrl");
+    assert!(
+        out.status.success(),
+        "hwmrl {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// `configs/hwm_nav.yaml`, one update of 2 envs x 16 steps.
+fn train_tiny(config: &str, run_dir: &Path) {
+    let run = run_dir.to_str().unwrap();
+    hwmrl(&[
+        "train",
+        "--config",
+        config,
+        "--run-dir",
+        run,
+        "--set",
+        "env.num_envs=2",
+        "--set",
+        "env.threads=1",
+        "--set",
+        "trainer.n_steps=16",
+        "--set",
+        "trainer.batch_size=32",
+        "--set",
+        "trainer.total_steps=32",
+        "--set",
+        "logging.progress=lines",
+    ]);
+}
+
+#[test]
+fn eval_writes_one_trace_line_per_step_of_every_counted_episode() {
+    let tmp = common::tempdir();
+    let run = tmp.path().join("hwm");
+    train_tiny("configs/hwm_nav.yaml", &run);
+    let trace = tmp.path().join("trace.jsonl");
+    let report: serde_json::Value = serde_json::from_str(&hwmrl(&[
+        "eval",
+        "--run-dir",
+        run.to_str().unwrap(),
+        "--episodes",
+        "3",
+        "--split",
+        "test",
+        "--scenario",
+        "dense",
+        "--set",
+        "env.nav.max_steps=40",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--json",
+    ]))
+    .unwrap();
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let (episodes, mean_length) = (
+        report["episodes"].as_u64().unwrap() as f64,
+        report["mean_length"].as_f64().unwrap(),
+    );
+    assert_eq!(lines.len() as f64, episodes * mean_length);
+    // Steps run 0, 1, 2, … within each (env, episode), and every line is a full HWM record.
+    let mut next: BTreeMap<(u64, u64), u64> = BTreeMap::new();
+    for l in &lines {
+        let key = (l["env"].as_u64().unwrap(), l["episode"].as_u64().unwrap());
+        let step = next.entry(key).or_insert(0);
+        assert_eq!(l["step"].as_u64().unwrap(), *step, "{key:?}");
+        *step += 1;
+        assert_eq!(l["q_h"].as_array().unwrap().len(), 24);
+        assert_eq!(l["risk_dirs"].as_array().unwrap().len(), 8);
+    }
+    assert_eq!(next.len() as f64, episodes);
+    assert!(!tmp.path().join("trace.jsonl.tmp").exists());
+}
+
+#[test]
+fn replay_writes_a_trace_and_a_top_down_picture() {
+    let tmp = common::tempdir();
+    let run = tmp.path().join("hwm");
+    train_tiny("configs/hwm_nav.yaml", &run);
+    let out = tmp.path().join("replay");
+    let said = hwmrl(&[
+        "replay",
+        "--run-dir",
+        run.to_str().unwrap(),
+        "--seed",
+        "4",
+        "--scenario",
+        "mild",
+        "--set",
+        "env.nav.max_steps=30",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let steps: usize = said.split_whitespace().next().unwrap().parse().unwrap();
+    let trace: Vec<TraceStep> = read_jsonl(std::io::BufReader::new(
+        std::fs::File::open(out.join("trace.jsonl")).unwrap(),
+    ))
+    .unwrap();
+    assert_eq!(trace.len(), steps);
+    assert!(trace
+        .iter()
+        .all(|t| !t.nodes.is_empty() && t.nodes.len() == t.node_kinds.len()));
+    assert!(
+        trace[0].decided,
+        "the high level decides at the episode's first step"
+    );
+    let png = image::open(out.join("replay.png")).unwrap();
+    assert!(png.width() > 100 && png.height() > 100);
+}
