@@ -189,14 +189,11 @@ impl Rollout {
     pub fn head_batch(&self, mb: &Minibatch, head: usize) -> HeadBatch {
         let h = &self.heads[head];
         let idx: Vec<usize> = mb.rows.iter().map(|&(t, e)| t * self.envs + e).collect();
-        let pick = |v: &[f32]| idx.iter().map(|&i| v[i]).collect();
-        HeadBatch {
-            old_log_prob: pick(&h.log_probs),
-            old_value: pick(&h.values),
-            advantage: pick(&h.advantages),
-            ret: pick(&h.returns),
-            acted: idx.iter().map(|&i| h.acted[i]).collect(),
-        }
+        HeadBatch::gather(
+            [&h.log_probs, &h.values, &h.advantages, &h.returns],
+            &h.acted,
+            &idx,
+        )
     }
 }
 
@@ -212,13 +209,23 @@ pub struct HeadBatch {
 impl HeadBatch {
     /// The samples at `rows` (indices into this batch).
     pub fn only(&self, rows: &[usize]) -> HeadBatch {
-        let pick = |v: &[f32]| rows.iter().map(|&i| v[i]).collect();
+        Self::gather(
+            [&self.old_log_prob, &self.old_value, &self.advantage, &self.ret],
+            &self.acted,
+            rows,
+        )
+    }
+
+    /// Entries `idx` of (log-prob, value, advantage, return) arrays and the acted flags.
+    fn gather(data: [&[f32]; 4], acted: &[bool], idx: &[usize]) -> HeadBatch {
+        let [old_log_prob, old_value, advantage, ret] =
+            data.map(|v| idx.iter().map(|&i| v[i]).collect());
         HeadBatch {
-            old_log_prob: pick(&self.old_log_prob),
-            old_value: pick(&self.old_value),
-            advantage: pick(&self.advantage),
-            ret: pick(&self.ret),
-            acted: rows.iter().map(|&i| self.acted[i]).collect(),
+            old_log_prob,
+            old_value,
+            advantage,
+            ret,
+            acted: idx.iter().map(|&i| acted[i]).collect(),
         }
     }
 }
