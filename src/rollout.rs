@@ -210,7 +210,12 @@ impl HeadBatch {
     /// The samples at `rows` (indices into this batch).
     pub fn only(&self, rows: &[usize]) -> HeadBatch {
         Self::gather(
-            [&self.old_log_prob, &self.old_value, &self.advantage, &self.ret],
+            [
+                &self.old_log_prob,
+                &self.old_value,
+                &self.advantage,
+                &self.ret,
+            ],
             &self.acted,
             rows,
         )

@@ -313,7 +313,11 @@ fn the_start_frame_maps_the_pose_back_to_the_world() {
     env.reset(Some(11), &mut obs.row_mut(0));
     let pose = env.observation_space().index_of("pose").unwrap();
     for a in [1, 1, 2, 1, 1, 3, 3, 1, 1] {
-        env.step(Action::Discrete(a), &mut obs.row_mut(0), &mut info.row_mut(0));
+        env.step(
+            Action::Discrete(a),
+            &mut obs.row_mut(0),
+            &mut info.row_mut(0),
+        );
         let p = obs.fields[pose].to_f32();
         let world = env.start_frame_to_world([p[0], p[1]]).unwrap();
         let robot = env.episode().unwrap().pos;
