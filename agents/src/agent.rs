@@ -134,6 +134,21 @@ pub struct Evaluation {
     pub aux_metrics: Vec<(&'static str, f64)>,
 }
 
+impl Evaluation {
+    /// The evaluation of an agent with one head and no auxiliary losses.
+    pub fn single_head(log_prob: Tensor<1>, entropy: Tensor<1>, value: Tensor<1>) -> Self {
+        Self {
+            heads: vec![HeadEval {
+                log_prob,
+                entropy,
+                value,
+            }],
+            aux_losses: Vec::new(),
+            aux_metrics: Vec::new(),
+        }
+    }
+}
+
 /// Time-ordered rollout data an agent may turn into labels (e.g. "a contact within the next K
 /// steps"): `[steps][envs]` rows, as the envs produced them.
 pub struct RolloutView<'a> {

@@ -257,34 +257,3 @@ impl Encoder {
         Tensor::cat(vec![visual, tanh(self.embed.forward(state))], 1)
     }
 }
-
-/// Per-env GRU states on the CPU, `[envs, size]` row-major (`GruMemory`'s layout; its size
-/// field is private to gru.rs, so the encoder keeps its own).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Hidden {
-    pub values: Vec<f32>,
-    pub size: usize,
-}
-
-impl Hidden {
-    pub fn zeros(envs: usize, size: usize) -> Self {
-        Self {
-            values: vec![0.0; envs * size],
-            size,
-        }
-    }
-
-    pub fn reset(&mut self, env: usize) {
-        self.values[env * self.size..(env + 1) * self.size].fill(0.0);
-    }
-
-    /// The rows of the given envs as a `[envs.len(), size]` tensor.
-    pub fn rows(&self, envs: &[usize], device: &Device) -> Tensor<2> {
-        let s = self.size;
-        let rows: Vec<f32> = envs
-            .iter()
-            .flat_map(|&e| self.values[e * s..(e + 1) * s].iter().copied())
-            .collect();
-        Tensor::from_data(TensorData::new(rows, [envs.len(), s]), device)
-    }
-}

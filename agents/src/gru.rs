@@ -9,7 +9,7 @@ use burn::prelude::*;
 use hwmrl_envs::{DType, FieldSpec, ObsBatch, ObsSpace};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Act, ActMode, Agent, Evaluation, HeadEval, HeadSpec, Memory, TrainBatch};
+use crate::agent::{Act, ActMode, Agent, Evaluation, HeadSpec, Memory, TrainBatch};
 use crate::distribution::log_prob_entropy;
 use crate::init::{linear, HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN};
 use crate::mlp::{Activation, Mlp};
@@ -147,29 +147,50 @@ pub struct GruAgent {
     hidden: usize,
 }
 
-/// The hidden state of every env (actor, then critic when it has its own GRU), on the CPU.
-pub struct GruMemory {
-    pub hidden: Vec<f32>,
-    size: usize,
+/// Per-env GRU states on the CPU, `[envs, size]` row-major: the memory of the recurrent agents
+/// (`gru`: actor, then critic when it has its own GRU; `ppo_e2e`: the encoder's GRU).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Hidden {
+    pub values: Vec<f32>,
+    pub size: usize,
 }
 
-impl Memory for GruMemory {
+impl Hidden {
+    pub fn zeros(envs: usize, size: usize) -> Self {
+        Self {
+            values: vec![0.0; envs * size],
+            size,
+        }
+    }
+
+    /// The rows of the given envs as a `[envs.len(), size]` tensor.
+    pub fn rows(&self, envs: &[usize], device: &Device) -> Tensor<2> {
+        let s = self.size;
+        let rows: Vec<f32> = envs
+            .iter()
+            .flat_map(|&e| self.values[e * s..(e + 1) * s].iter().copied())
+            .collect();
+        Tensor::from_data(TensorData::new(rows, [envs.len(), s]), device)
+    }
+}
+
+impl Memory for Hidden {
     fn reset(&mut self, env: usize) {
-        self.hidden[env * self.size..(env + 1) * self.size].fill(0.0);
+        self.values[env * self.size..(env + 1) * self.size].fill(0.0);
     }
     fn snapshot(&self) -> serde_json::Value {
-        serde_json::json!(self.hidden)
+        serde_json::json!(self.values)
     }
     fn restore(&mut self, state: &serde_json::Value) -> Result<(), String> {
-        let hidden: Vec<f32> = serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
-        if hidden.len() != self.hidden.len() {
+        let values: Vec<f32> = serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
+        if values.len() != self.values.len() {
             return Err(format!(
                 "hidden state of {} values, expected {}",
-                hidden.len(),
-                self.hidden.len()
+                values.len(),
+                self.values.len()
             ));
         }
-        self.hidden = hidden;
+        self.values = values;
         Ok(())
     }
 }
@@ -237,19 +258,10 @@ impl GruAgent {
             (None, None) => unreachable!("a critic GRU or a value head"),
         }
     }
-
-    fn state_rows(&self, memory: &GruMemory, envs: &[usize]) -> Tensor<2> {
-        let s = memory.size;
-        let rows: Vec<f32> = envs
-            .iter()
-            .flat_map(|&e| memory.hidden[e * s..(e + 1) * s].iter().copied())
-            .collect();
-        Tensor::from_data(TensorData::new(rows, [envs.len(), s]), &device_of(self))
-    }
 }
 
 impl Agent for GruAgent {
-    type Memory = GruMemory;
+    type Memory = Hidden;
 
     fn heads(&self) -> Vec<HeadSpec> {
         HeadSpec::single(self.num_actions)
@@ -263,31 +275,28 @@ impl Agent for GruAgent {
         ObsSpace::new(vec![FieldSpec::new("h0", &[self.state_size()], DType::F32)])
     }
 
-    fn new_memory(&self, num_envs: usize) -> GruMemory {
-        GruMemory {
-            hidden: vec![0.0; num_envs * self.state_size()],
-            size: self.state_size(),
-        }
+    fn new_memory(&self, num_envs: usize) -> Hidden {
+        Hidden::zeros(num_envs, self.state_size())
     }
 
-    fn act(&self, obs: &ObsBatch, starts: &[bool], memory: &mut GruMemory, mode: ActMode) -> Act {
+    fn act(&self, obs: &ObsBatch, starts: &[bool], memory: &mut Hidden, mode: ActMode) -> Act {
         for (env, _) in starts.iter().enumerate().filter(|(_, &s)| s) {
             memory.reset(env);
         }
         let mut extras = ObsBatch::zeros(&self.extras_space(), obs.batch);
-        extras.fields[0] = hwmrl_envs::Buffer::F32(memory.hidden.clone());
+        extras.fields[0] = hwmrl_envs::Buffer::F32(memory.values.clone());
         let all: Vec<usize> = (0..obs.batch).collect();
-        let (logits, value, h) = self.run(obs, self.state_rows(memory, &all), |c, x, h| {
+        let (logits, value, h) = self.run(obs, memory.rows(&all, &device_of(self)), |c, x, h| {
             c.forward(x, h)
         });
-        memory.hidden = to_vec2(h);
+        memory.values = to_vec2(h);
         Act::single_head(logits, value, mode, extras)
     }
 
-    fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &GruMemory) -> Vec<Vec<f32>> {
+    fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &Hidden) -> Vec<Vec<f32>> {
         let (_, value, _) = self.run(
             &obs.select_rows(envs),
-            self.state_rows(memory, envs),
+            memory.rows(envs, &device_of(self)),
             |c, x, h| c.forward(x, h),
         );
         vec![to_vec(value)]
@@ -299,14 +308,6 @@ impl Agent for GruAgent {
         let (starts, t, b) = (&batch.episode_start, batch.seq_len, batch.batch);
         let (logits, value, _) = self.run(&batch.obs, h0, |c, x, h| c.sequence(x, h, starts, t, b));
         let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[0]);
-        Evaluation {
-            heads: vec![HeadEval {
-                log_prob,
-                entropy,
-                value,
-            }],
-            aux_losses: Vec::new(),
-            aux_metrics: Vec::new(),
-        }
+        Evaluation::single_head(log_prob, entropy, value)
     }
 }

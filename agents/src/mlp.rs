@@ -9,7 +9,7 @@ use crate::activation::tanh;
 use hwmrl_envs::ObsBatch;
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Act, ActMode, Agent, Evaluation, HeadEval, HeadSpec, Memory, TrainBatch};
+use crate::agent::{Act, ActMode, Agent, Evaluation, HeadSpec, Memory, TrainBatch};
 use crate::distribution::log_prob_entropy;
 use crate::init::{linear, HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN};
 use crate::spaces::Spaces;
@@ -161,14 +161,6 @@ impl Agent for MlpAgent {
     fn evaluate(&self, batch: &TrainBatch) -> Evaluation {
         let (logits, value) = self.forward(&batch.obs);
         let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[0]);
-        Evaluation {
-            heads: vec![HeadEval {
-                log_prob,
-                entropy,
-                value,
-            }],
-            aux_losses: Vec::new(),
-            aux_metrics: Vec::new(),
-        }
+        Evaluation::single_head(log_prob, entropy, value)
     }
 }

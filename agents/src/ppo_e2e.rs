@@ -6,9 +6,10 @@ use burn::prelude::*;
 use hwmrl_envs::{Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Act, ActMode, Agent, Evaluation, HeadEval, HeadSpec, Memory, TrainBatch};
+use crate::agent::{Act, ActMode, Agent, Evaluation, HeadSpec, Memory, TrainBatch};
 use crate::distribution::log_prob_entropy;
-use crate::encoder::{Encoder, EncoderConfig, EncoderError, Hidden};
+use crate::encoder::{Encoder, EncoderConfig, EncoderError};
+use crate::gru::Hidden;
 use crate::init::{linear, POLICY_GAIN, VALUE_GAIN};
 use crate::spaces::Spaces;
 use crate::tensor::{device_of, field_tensor, to_vec, to_vec2};
@@ -26,30 +27,6 @@ pub struct PpoE2eAgent {
     value: Linear,
     #[module(skip)]
     num_actions: usize,
-}
-
-/// The encoder's GRU state of every env.
-pub struct E2eMemory(pub Hidden);
-
-impl Memory for E2eMemory {
-    fn reset(&mut self, env: usize) {
-        self.0.reset(env);
-    }
-    fn snapshot(&self) -> serde_json::Value {
-        serde_json::json!(self.0.values)
-    }
-    fn restore(&mut self, state: &serde_json::Value) -> Result<(), String> {
-        let v: Vec<f32> = serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
-        if v.len() != self.0.values.len() {
-            return Err(format!(
-                "{} values, expected {}",
-                v.len(),
-                self.0.values.len()
-            ));
-        }
-        self.0.values = v;
-        Ok(())
-    }
 }
 
 impl PpoE2eAgent {
@@ -80,7 +57,7 @@ impl PpoE2eAgent {
 }
 
 impl Agent for PpoE2eAgent {
-    type Memory = E2eMemory;
+    type Memory = Hidden;
 
     fn heads(&self) -> Vec<HeadSpec> {
         HeadSpec::single(self.num_actions)
@@ -98,28 +75,25 @@ impl Agent for PpoE2eAgent {
         )])
     }
 
-    fn new_memory(&self, num_envs: usize) -> E2eMemory {
-        E2eMemory(Hidden::zeros(num_envs, self.encoder.hidden()))
+    fn new_memory(&self, num_envs: usize) -> Hidden {
+        Hidden::zeros(num_envs, self.encoder.hidden())
     }
 
-    fn act(&self, obs: &ObsBatch, starts: &[bool], memory: &mut E2eMemory, mode: ActMode) -> Act {
+    fn act(&self, obs: &ObsBatch, starts: &[bool], memory: &mut Hidden, mode: ActMode) -> Act {
         for (env, _) in starts.iter().enumerate().filter(|(_, &s)| s) {
             memory.reset(env);
         }
         let mut extras = ObsBatch::zeros(&self.extras_space(), obs.batch);
-        extras.fields[0] = Buffer::F32(memory.0.values.clone());
+        extras.fields[0] = Buffer::F32(memory.values.clone());
         let all: Vec<usize> = (0..obs.batch).collect();
-        let h = self.step(obs, memory.0.rows(&all, &device_of(self)));
+        let h = self.step(obs, memory.rows(&all, &device_of(self)));
         let (logits, value) = self.heads_of(h.clone());
-        memory.0.values = to_vec2(h);
+        memory.values = to_vec2(h);
         Act::single_head(logits, value, mode, extras)
     }
 
-    fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &E2eMemory) -> Vec<Vec<f32>> {
-        let h = self.step(
-            &obs.select_rows(envs),
-            memory.0.rows(envs, &device_of(self)),
-        );
+    fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &Hidden) -> Vec<Vec<f32>> {
+        let h = self.step(&obs.select_rows(envs), memory.rows(envs, &device_of(self)));
         vec![to_vec(self.heads_of(h).1)]
     }
 
@@ -134,14 +108,6 @@ impl Agent for PpoE2eAgent {
             .sequence(x, h0, &batch.episode_start, batch.seq_len, batch.batch);
         let (logits, value) = self.heads_of(h);
         let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[0]);
-        Evaluation {
-            heads: vec![HeadEval {
-                log_prob,
-                entropy,
-                value,
-            }],
-            aux_losses: Vec::new(),
-            aux_metrics: Vec::new(),
-        }
+        Evaluation::single_head(log_prob, entropy, value)
     }
 }
