@@ -153,7 +153,9 @@ fn risk_labels_follow_eq_4_on_the_rollout() {
 fn each_loss_moves_only_its_parameters() {
     let device = Device::flex().autodiff();
     let (a, spaces) = agent(&small(), &device);
-    let batch = train_batch(&a, &spaces, 5, 2, 100);
+    // 12 steps: the high level decides several times, also once the graph offers a choice (its
+    // loss uses only its decision steps, and a lone candidate has no gradient).
+    let batch = train_batch(&a, &spaces, 12, 2, 100);
     let grads = |t: &Tensor<1>| GradientsParams::from_grads(t.clone().sum().backward(), &a);
     let (g, l, high, low) = (
         a.global.as_ref().unwrap(),
