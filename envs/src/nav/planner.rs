@@ -254,7 +254,8 @@ impl NavGrid {
 
     /// Best-first search from `source` in order of cost (Dijkstra; A* towards `target` when
     /// given), calling `visit(cell, cost_mm)` once per settled cell until it returns false or
-    /// the cost passes `limit`. Returns, when `target` is settled, its chain of parents.
+    /// the cost passes `limit`. Returns, when the search stopped at `target`, its chain of
+    /// parents.
     fn search(
         &self,
         source: u32,
@@ -265,33 +266,36 @@ impl NavGrid {
     ) -> Option<Parents> {
         let h = |i: u32| target.map_or(0, |t| self.heuristic(i, t));
         let mut cost = vec![u32::MAX; self.free.len()];
-        let mut parent = vec![u32::MAX; self.free.len()];
-        let mut settled = vec![false; self.free.len()];
+        // Parents only for a path (a target); the per-step searches need none.
+        let mut parent = target.map(|_| vec![u32::MAX; self.free.len()]);
         let mut heap = BinaryHeap::new();
         cost[source as usize] = 0;
         heap.push(Reverse((h(source), 0u32, source)));
+        // A cell is pushed only with a lower cost than before, so the entry that matches its
+        // cost is its one settling pop; the others are stale.
         while let Some(Reverse((_, g, i))) = heap.pop() {
-            if settled[i as usize] || g > cost[i as usize] {
+            if g > cost[i as usize] {
                 continue;
             }
-            settled[i as usize] = true;
             if g > limit {
                 break;
             }
             if !visit(i, g) {
-                break;
+                let parent = parent.filter(|_| Some(i) == target)?;
+                return Some(Parents { parent, source });
             }
             for (j, c) in self.successors(i, with_obstacles) {
                 let n = g + c;
                 if n < cost[j as usize] {
                     cost[j as usize] = n;
-                    parent[j as usize] = i;
+                    if let Some(p) = parent.as_mut() {
+                        p[j as usize] = i;
+                    }
                     heap.push(Reverse((n + h(j), n, j)));
                 }
             }
         }
-        let t = target?;
-        settled[t as usize].then_some(Parents { parent, source })
+        None
     }
 
     /// Euclidean distance in mm, shaded by 0.1 % to stay below the rounded move costs.
