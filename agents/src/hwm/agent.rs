@@ -242,6 +242,60 @@ impl HwmAgent {
         Tensor::cat(parts, 1)
     }
 
+    /// The high head's PPO terms. It decided on few steps (every M, or on an event) and only
+    /// those enter its loss, so its graph, GAT and Q_h run on those rows alone; the other rows
+    /// are zeros.
+    fn high_eval(
+        &self,
+        batch: &TrainBatch,
+        h: Tensor<2>,
+        local: Option<&LocalPrediction>,
+    ) -> HeadEval {
+        let (device, rows) = (device_of(self), batch.len());
+        let acted: Vec<usize> = (0..rows).filter(|&i| batch.acted[0][i]).collect();
+        let idx = int_tensor(&acted, &device);
+        let spread = |x: Option<Tensor<1>>| {
+            let zeros = Tensor::zeros([rows], &device);
+            match x {
+                Some(x) => zeros.select_assign(0, idx.clone(), x, IndexingUpdateOp::Add),
+                None => zeros,
+            }
+        };
+        if acted.is_empty() {
+            return HeadEval {
+                log_prob: spread(None),
+                entropy: spread(None),
+                value: spread(None),
+            };
+        }
+        let pick = |x: Tensor<2>| x.select(0, idx.clone());
+        let extra = |name: &str| {
+            pick(field_tensor(&batch.extras, self.extra(name), 1.0, &device)).squeeze_dim::<1>(1)
+        };
+        let out = self
+            .high_forward(
+                pick(h),
+                pick(field_tensor(
+                    &batch.obs,
+                    self.encoder.fields().goal,
+                    1.0,
+                    &device,
+                )),
+                self.graph_batch(&batch.extras.select_rows(&acted), acted.len(), &device),
+                local.map(|p| p.rows(idx.clone())).as_ref(),
+                extra("alpha"),
+                extra("beta"),
+            )
+            .expect("global model and high head");
+        let chosen: Vec<usize> = acted.iter().map(|&i| batch.actions[0][i]).collect();
+        let (log_prob, entropy) = log_prob_entropy(out.logits, &chosen);
+        HeadEval {
+            log_prob: spread(Some(log_prob)),
+            entropy: spread(Some(entropy)),
+            value: spread(Some(out.value)),
+        }
+    }
+
     fn graph_batch(&self, extras: &ObsBatch, rows: usize, device: &Device) -> GraphBatch {
         let n = self.cfg.max_nodes;
         let get = |name: &str| f32s(extras, self.extra(name));
@@ -726,47 +780,8 @@ impl Agent for HwmAgent {
                 .squeeze_dim::<2>(2);
             aux.push(("latent", masked_mean(se, lab("latent_mask", k))));
         }
-        let acted_high = self.global.is_some() && batch.acted[0].iter().any(|&a| a);
-        if self.global.is_some() && !acted_high {
-            let zeros = || Tensor::zeros([rows], &device);
-            heads.push(HeadEval {
-                log_prob: zeros(),
-                entropy: zeros(),
-                value: zeros(),
-            });
-        }
-        if acted_high {
-            // The high level acted on few steps (every M, or on an event); only those enter
-            // its loss, so its graph, GAT and Q_h run on those rows alone.
-            let acted: Vec<usize> = (0..rows).filter(|&i| batch.acted[0][i]).collect();
-            let idx = int_tensor(&acted, &device);
-            let pick = |x: Tensor<2>| x.select(0, idx.clone());
-            let g = self.graph_batch(&batch.extras.select_rows(&acted), acted.len(), &device);
-            let out = self
-                .high_forward(
-                    pick(h.clone()),
-                    pick(field_tensor(&batch.obs, fields.goal, 1.0, &device)),
-                    g,
-                    local.as_ref().map(|p| p.rows(idx.clone())).as_ref(),
-                    pick(ex("alpha", 1)).squeeze_dim::<1>(1),
-                    pick(ex("beta", 1)).squeeze_dim::<1>(1),
-                )
-                .expect("global model and high head");
-            let chosen: Vec<usize> = acted.iter().map(|&i| batch.actions[0][i]).collect();
-            let (log_prob, entropy) = log_prob_entropy(out.logits, &chosen);
-            let spread = |x: Tensor<1>| {
-                Tensor::zeros([rows], &device).select_assign(
-                    0,
-                    idx.clone(),
-                    x,
-                    IndexingUpdateOp::Add,
-                )
-            };
-            heads.push(HeadEval {
-                log_prob: spread(log_prob),
-                entropy: spread(entropy),
-                value: spread(out.value),
-            });
+        if self.global.is_some() {
+            heads.push(self.high_eval(batch, h.clone(), local.as_ref()));
         }
         let (logits, value) = self.low.forward(self.low_input(h, subgoal, local.as_ref()));
         let sub = f32s(&batch.extras, self.extra("subgoal"));
