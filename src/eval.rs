@@ -151,6 +151,7 @@ impl WithAgent for Episodes<'_> {
         let (mut returns, mut lengths, mut metrics) =
             (Vec::new(), Vec::new(), BTreeMap::<String, Vec<f64>>::new());
         let mut trace = self.trace.map(TraceFile::create).transpose()?;
+        memory.set_tracing(trace.is_some());
         let mut steps = vec![0usize; n];
         while counts.iter().zip(&targets).any(|(c, t)| c < t) {
             let act = agent.act(self.venv.obs(), &starts, &mut memory, ActMode::Greedy);

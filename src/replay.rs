@@ -70,6 +70,7 @@ impl WithAgent for Episode<'_> {
     fn run<A: Agent>(mut self, agent: A) -> Self::Output {
         let agent = checkpoint::load_model(self.ckpt, agent)?;
         let mut memory = agent.new_memory(1);
+        memory.set_tracing(true);
         let mut obs = ObsBatch::zeros(self.env.observation_space(), 1);
         let mut info = ObsBatch::zeros(self.env.info_space(), 1);
         self.env.reset(Some(self.seed), &mut obs.row_mut(0));

@@ -166,8 +166,10 @@ pub trait Memory: Send {
     /// The whole memory, for checkpoints (exact resumption).
     fn snapshot(&self) -> serde_json::Value;
     fn restore(&mut self, state: &serde_json::Value) -> Result<(), String>;
-    /// Per env, an interpretable record of the last `act` (the evaluation trace); none by
-    /// default.
+    /// Record a trace from now on (it costs time, so agents build it only when asked).
+    fn set_tracing(&mut self, _on: bool) {}
+    /// Per env, an interpretable record of the last `act` when tracing (the evaluation
+    /// trace); none by default.
     fn trace(&self) -> Vec<serde_json::Value> {
         Vec::new()
     }

@@ -7,7 +7,7 @@ use hwmrl_agents::hwm::synthetic::{self, rollout, train_batch};
 use hwmrl_agents::hwm::{read_jsonl, write_jsonl, HwmAgent, HwmConfig};
 use hwmrl_agents::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use hwmrl_agents::tensor::to_vec;
-use hwmrl_agents::{ActMode, Agent, AgentConfig, Evaluation, Spaces};
+use hwmrl_agents::{ActMode, Agent, AgentConfig, Evaluation, Memory, Spaces};
 
 const SIDE: usize = 32;
 
@@ -238,6 +238,7 @@ fn trace_and_diagnostics_round_trip() {
     let device = Device::flex();
     let (a, spaces) = agent(&small(), &device);
     let mut memory = a.new_memory(2);
+    memory.set_tracing(true);
     let mut trace = Vec::new();
     let mut prev: Vec<usize> = Vec::new();
     for t in 0..4 {

@@ -466,6 +466,8 @@ impl Agent for HwmAgent {
         };
 
         let mut heads = Vec::new();
+        // The trace is built only for evaluation (`Memory::set_tracing`), not while training.
+        let tracing = memory.tracing;
         let mut trace: Vec<TraceStep> = Vec::new();
         let mut subgoals: Vec<Subgoal> = Vec::with_capacity(rows);
         if let (Some(global), Some(_)) = (&self.global, &self.high) {
@@ -565,6 +567,9 @@ impl Agent for HwmAgent {
                     v.as_ref()
                         .map_or(Vec::new(), |v| v[e * n..(e + 1) * n].to_vec())
                 };
+                if !tracing {
+                    continue;
+                }
                 trace.push(TraceStep {
                     nodes: graph.nodes.iter().map(|node| node.pos).collect(),
                     node_kinds: graph.nodes.iter().map(|node| node.kind).collect(),
@@ -587,7 +592,9 @@ impl Agent for HwmAgent {
                     decided: false,
                     switched: false,
                 });
-                trace.push(TraceStep::default());
+                if tracing {
+                    trace.push(TraceStep::default());
+                }
             }
         }
 

@@ -26,9 +26,11 @@ pub struct HwmMemory {
     pub envs: Vec<EnvState>,
     /// A fresh env's state (what `reset` restores).
     pub fresh: EnvState,
-    /// The trace of the last `act` call, one entry per env.
+    /// The trace of the last `act` call, one entry per env, when `tracing`.
     #[serde(skip)]
     pub trace: Vec<TraceStep>,
+    #[serde(skip)]
+    pub tracing: bool,
 }
 
 impl HwmMemory {
@@ -37,6 +39,7 @@ impl HwmMemory {
             envs: vec![fresh.clone(); envs],
             fresh,
             trace: Vec::new(),
+            tracing: false,
         }
     }
 
@@ -46,6 +49,7 @@ impl HwmMemory {
             envs: envs.iter().map(|&e| self.envs[e].clone()).collect(),
             fresh: self.fresh.clone(),
             trace: Vec::new(),
+            tracing: false,
         }
     }
 
@@ -60,6 +64,9 @@ impl Memory for HwmMemory {
     }
     fn snapshot(&self) -> serde_json::Value {
         serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
+    }
+    fn set_tracing(&mut self, on: bool) {
+        self.tracing = on;
     }
     fn trace(&self) -> Vec<serde_json::Value> {
         self.trace
