@@ -116,7 +116,7 @@ struct TraceFile {
 impl TraceFile {
     fn create(path: &Path) -> Result<Self, TrainError> {
         let tmp = path.with_extension("jsonl.tmp");
-        let file = File::create(&tmp).map_err(|e| io_error(&tmp, e))?;
+        let file = File::create(&tmp).map_err(|e| TrainError::io(&tmp, e))?;
         Ok(Self {
             path: path.to_path_buf(),
             tmp,
@@ -125,17 +125,13 @@ impl TraceFile {
     }
 
     fn write(&mut self, line: &serde_json::Value) -> Result<(), TrainError> {
-        writeln!(self.out, "{line}").map_err(|e| io_error(&self.tmp, e))
+        writeln!(self.out, "{line}").map_err(|e| TrainError::io(&self.tmp, e))
     }
 
     fn finish(mut self) -> Result<(), TrainError> {
-        self.out.flush().map_err(|e| io_error(&self.tmp, e))?;
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| io_error(&self.path, e))
+        self.out.flush().map_err(|e| TrainError::io(&self.tmp, e))?;
+        std::fs::rename(&self.tmp, &self.path).map_err(|e| TrainError::io(&self.path, e))
     }
-}
-
-fn io_error(path: &Path, e: std::io::Error) -> TrainError {
-    TrainError::Io(format!("{}: {e}", path.display()))
 }
 
 impl WithAgent for Episodes<'_> {

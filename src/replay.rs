@@ -44,7 +44,7 @@ pub fn replay(
         action: env.action_space().clone(),
         info: env.info_space().clone(),
     };
-    std::fs::create_dir_all(out).map_err(|e| io_error(out, e))?;
+    std::fs::create_dir_all(out).map_err(|e| TrainError::io(out, e))?;
     exp.agent.build(
         &spaces,
         &Device::flex(),
@@ -99,9 +99,10 @@ impl WithAgent for Episode<'_> {
             }
         };
         let trace_path = self.out.join("trace.jsonl");
-        let file = std::fs::File::create(&trace_path).map_err(|e| io_error(&trace_path, e))?;
+        let file =
+            std::fs::File::create(&trace_path).map_err(|e| TrainError::io(&trace_path, e))?;
         write_jsonl(std::io::BufWriter::new(file), &trace)
-            .map_err(|e| TrainError::Io(format!("{}: {e}", trace_path.display())))?;
+            .map_err(|e| TrainError::io(&trace_path, e))?;
         let image = self.out.join("replay.png");
         let overlay = overlay(&self.env, &trace);
         self.env
@@ -149,8 +150,4 @@ fn overlay(env: &NavEnv, trace: &[TraceStep]) -> Overlay {
             .filter_map(|t| Some((world([t.pose[0], t.pose[1]]), node_at(t)?)))
             .collect(),
     }
-}
-
-fn io_error(path: &Path, e: std::io::Error) -> TrainError {
-    TrainError::Io(format!("{}: {e}", path.display()))
 }

@@ -44,6 +44,13 @@ pub enum TrainError {
     Resume(String),
 }
 
+impl TrainError {
+    /// A file-system error on `path`.
+    pub fn io(path: &Path, e: impl std::fmt::Display) -> Self {
+        TrainError::Io(format!("{}: {e}", path.display()))
+    }
+}
+
 /// How to run a training job (beyond the experiment itself).
 #[derive(Clone, Debug)]
 pub struct TrainOptions {
@@ -162,7 +169,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
         mut venv: VecEnv,
         model: A,
     ) -> Result<Self, TrainError> {
-        let io = |e: std::io::Error| TrainError::Io(format!("{}: {e}", opts.run_dir.display()));
+        let io = |e: std::io::Error| TrainError::io(&opts.run_dir, e);
         std::fs::create_dir_all(&opts.run_dir).map_err(io)?;
         let mut optim = AdamConfig::new()
             .with_epsilon(exp.trainer.adam_eps as f32)
