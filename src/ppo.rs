@@ -12,7 +12,7 @@ use rand::Rng;
 
 use crate::config::TrainerConfig;
 use crate::grad::clip_global_norm;
-use crate::rollout::{HeadBatch, Rollout};
+use crate::rollout::Rollout;
 
 /// Scalars of one update, averaged over the minibatches that ran.
 #[derive(Clone, Debug, Default)]
@@ -80,7 +80,7 @@ pub fn update<A: Agent>(
                     false => x.select(0, int_tensor(&rows, &device)),
                 };
                 let hb = all.only(&rows);
-                let adv = float_tensor(advantages(&hb, cfg.normalize_advantage), &device);
+                let adv = float_tensor(advantages(&hb.advantage, cfg.normalize_advantage), &device);
 
                 // Clipped surrogate objective.
                 let log_ratio = keep(out.log_prob) - float_tensor(hb.old_log_prob.clone(), &device);
@@ -100,7 +100,7 @@ pub fn update<A: Agent>(
                     .mean();
                 let entropy = keep(out.entropy).mean();
 
-                let (kl, clipped) = ratio_stats(&to_vec(log_ratio.detach()), &hb.acted, clip);
+                let (kl, clipped) = ratio_stats(&to_vec(log_ratio.detach()), clip);
                 let p = prefix(spec.name, heads.len());
                 add(&format!("train/{p}policy_gradient_loss"), scalar(&pg_loss));
                 add(&format!("train/{p}value_loss"), scalar(&v_loss));
@@ -199,40 +199,36 @@ fn scalar(t: &Tensor<1>) -> f64 {
 }
 
 /// SB3's approx_kl = E[(r − 1) − log r] and the share of ratios outside [1 − clip, 1 + clip],
-/// over the steps where the head acted (computed on the CPU: they need no gradient).
-fn ratio_stats(log_ratio: &[f32], acted: &[bool], clip: f64) -> (f64, f64) {
-    let (mut kl, mut clipped, mut n) = (0.0, 0.0, 0.0);
-    for (&lr, _) in log_ratio.iter().zip(acted).filter(|(_, &a)| a) {
+/// over the given (acted) steps, computed on the CPU: they need no gradient.
+fn ratio_stats(log_ratio: &[f32], clip: f64) -> (f64, f64) {
+    let (mut kl, mut clipped) = (0.0, 0.0);
+    for &lr in log_ratio {
         let r = (lr as f64).exp();
         kl += (r - 1.0) - lr as f64;
         clipped += ((r - 1.0).abs() > clip) as u8 as f64;
-        n += 1.0;
     }
+    let n = log_ratio.len() as f64;
     (kl / n, clipped / n)
 }
 
-/// The minibatch's advantages, normalised over the steps where the head acted.
-fn advantages(hb: &HeadBatch, normalize: bool) -> Vec<f32> {
+/// The minibatch's advantages, normalised as SB3 does (torch's unbiased std).
+fn advantages(advantage: &[f32], normalize: bool) -> Vec<f32> {
     if !normalize {
-        return hb.advantage.clone();
+        return advantage.to_vec();
     }
-    let acted: Vec<f64> = hb
-        .advantage
-        .iter()
-        .zip(&hb.acted)
-        .filter(|(_, &a)| a)
-        .map(|(&x, _)| x as f64)
-        .collect();
-    let n = acted.len() as f64;
-    let mean = acted.iter().sum::<f64>() / n;
-    // torch's std (unbiased), as SB3 uses.
-    let var = if acted.len() > 1 {
-        acted.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    let n = advantage.len() as f64;
+    let mean = advantage.iter().map(|&x| x as f64).sum::<f64>() / n;
+    let var = if advantage.len() > 1 {
+        advantage
+            .iter()
+            .map(|&x| (x as f64 - mean).powi(2))
+            .sum::<f64>()
+            / (n - 1.0)
     } else {
         0.0
     };
     let std = var.sqrt();
-    hb.advantage
+    advantage
         .iter()
         .map(|&x| ((x as f64 - mean) / (std + 1e-8)) as f32)
         .collect()
