@@ -1,8 +1,7 @@
 //! Render fps at 128² and 64² and full env steps at 128², on the dense preset.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use hwmrl_envs::nav::render::Frame;
-use hwmrl_envs::nav::{NavConfig, NavEnv, ObstacleConfig, ObstaclePreset};
+use hwmrl_envs::nav::{FrameBuffers, NavConfig, NavEnv, ObstacleConfig, ObstaclePreset};
 use hwmrl_envs::{Action, Env, ObsBatch};
 use rand::SeedableRng;
 
@@ -21,21 +20,9 @@ fn render(c: &mut Criterion) {
         let mut env = NavEnv::new(&dense(n)).unwrap();
         let mut obs = ObsBatch::zeros(env.observation_space(), 1);
         env.try_reset(Some(1), &mut obs.row_mut(0)).unwrap();
-        let (mut rgb, mut depth, mut sem) =
-            (vec![0u8; 3 * n * n], vec![0u16; n * n], vec![0u8; n * n]);
-        let mut turn = 0.0f32;
+        let mut frame = FrameBuffers::new(n);
         g.bench_function(format!("rgbd_semantic_{n}"), |b| {
-            b.iter(|| {
-                turn += 0.17;
-                env.render_frame(
-                    turn,
-                    Frame {
-                        rgb: Some(&mut rgb),
-                        depth: Some(&mut depth),
-                        semantic: Some(&mut sem),
-                    },
-                );
-            })
+            b.iter(|| frame.render_next(&mut env))
         });
     }
     g.finish();

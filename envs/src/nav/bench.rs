@@ -66,6 +66,38 @@ pub fn random_action(rng: &mut impl Rng) -> usize {
     }
 }
 
+/// RGB, depth and semantic buffers of an `n` × `n` view, rendered with the heading turned a
+/// little more each time (so successive frames differ), for render benchmarks.
+pub struct FrameBuffers {
+    rgb: Vec<u8>,
+    depth: Vec<u16>,
+    semantic: Vec<u8>,
+    turn: f32,
+}
+
+impl FrameBuffers {
+    pub fn new(n: usize) -> Self {
+        Self {
+            rgb: vec![0; 3 * n * n],
+            depth: vec![0; n * n],
+            semantic: vec![0; n * n],
+            turn: 0.0,
+        }
+    }
+
+    pub fn render_next(&mut self, env: &mut NavEnv) {
+        self.turn += 0.17;
+        env.render_frame(
+            self.turn,
+            Frame {
+                rgb: Some(&mut self.rgb),
+                depth: Some(&mut self.depth),
+                semantic: Some(&mut self.semantic),
+            },
+        );
+    }
+}
+
 /// Measure render and step throughput for `seconds` in total (30 % render, 70 % steps).
 pub fn bench_env(cfg: &NavConfig, threads: usize, seconds: f64) -> Result<BenchReport, NavError> {
     let threads = threads.max(1);
@@ -73,18 +105,9 @@ pub fn bench_env(cfg: &NavConfig, threads: usize, seconds: f64) -> Result<BenchR
     let mut env = NavEnv::new(cfg)?;
     let mut obs = ObsBatch::zeros(env.observation_space(), 1);
     env.try_reset(Some(1), &mut obs.row_mut(0))?;
-    let (mut rgb, mut depth, mut sem) = (vec![0u8; 3 * n * n], vec![0u16; n * n], vec![0u8; n * n]);
-    let mut turn = 0.0f32;
+    let mut frame = FrameBuffers::new(n);
     let frames = windows(seconds * 0.3, 0.1, || {
-        turn += 0.17;
-        env.render_frame(
-            turn,
-            Frame {
-                rgb: Some(&mut rgb),
-                depth: Some(&mut depth),
-                semantic: Some(&mut sem),
-            },
-        );
+        frame.render_next(&mut env);
         1
     });
 

@@ -44,7 +44,7 @@ pub mod sensors;
 mod spaces;
 mod tools;
 
-pub use bench::{bench_env, BenchReport};
+pub use bench::{bench_env, BenchReport, FrameBuffers};
 pub use config::{
     NavConfig, ObsToggles, ObstacleConfig, ObstacleParams, ObstaclePreset, RewardConfig,
 };
