@@ -4,6 +4,7 @@
 //! the config DSL, curricula, run directories, logging and the CLI. Environments live in
 //! `hwmrl-envs`, agents in `hwmrl-agents`.
 
+pub mod adam;
 pub mod bench;
 pub mod checkpoint;
 pub mod config;

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::optim::ModuleOptimizer;
 use burn::prelude::*;
 use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
 use hwmrl_envs::{EpisodeRecord, VecEnv, VecEnvSnapshot};
@@ -171,9 +171,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
     ) -> Result<Self, TrainError> {
         let io = |e: std::io::Error| TrainError::io(&opts.run_dir, e);
         std::fs::create_dir_all(&opts.run_dir).map_err(io)?;
-        let mut optim = AdamConfig::new()
-            .with_epsilon(exp.trainer.adam_eps as f32)
-            .init();
+        let mut optim = crate::adam::Adam::new(exp.trainer.adam_eps as f32).init();
         let mut memory = model.new_memory(venv.num_envs());
         let n = venv.num_envs();
         let (model, state, last_checkpoint) = if opts.resume {

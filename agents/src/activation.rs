@@ -1,10 +1,10 @@
 //! tanh and sigmoid that are fast on the CPU.
 //!
 //! The flex backend evaluates `tanh` with scalar libm calls, which made up 60% of a CartPole
-//! PPO run. Here the value is computed by a vectorisable rational approximation (Eigen's
-//! `generic_fast_tanh_float`, max error a few ulp) over the raw buffer, and the gradient is
-//! attached as (1 − y²) through `y + (x − stop_grad(x))·(1 − y²)`, which equals y in value and
-//! has tanh's derivative.
+//! PPO run. Here one pass over the raw buffer computes the value y (a vectorisable rational
+//! approximation: Eigen's `generic_fast_tanh_float`, max error a few ulp), the derivative
+//! y' and c = y − x·y'; the output is `x·y' + c`, which equals y in value and has y' as its
+//! gradient, at the cost of two autodiff ops.
 
 use burn::prelude::*;
 
@@ -34,33 +34,78 @@ pub fn tanh_scalar(x: f32) -> f32 {
     x * p / q
 }
 
-fn map_values<const D: usize>(x: &Tensor<D>, f: impl Fn(f32) -> f32) -> Tensor<D> {
-    let data = x.clone().detach().into_data().convert::<f32>();
-    let shape = data.shape().clone();
-    let mut values: Vec<f32> = data.try_into_vec::<f32>().expect("f32 data");
-    values.iter_mut().for_each(|v| *v = f(*v));
-    Tensor::from_data(TensorData::new(values, shape), &x.device())
+/// Value and derivative of tanh at x.
+#[inline(always)]
+fn tanh_grad(x: f32) -> (f32, f32) {
+    let y = tanh_scalar(x);
+    (y, 1.0 - y * y)
 }
 
-/// Attach the derivative `dy` (a constant) to the value `y` computed outside autodiff.
-fn with_gradient<const D: usize>(x: Tensor<D>, y: Tensor<D>, dy: Tensor<D>) -> Tensor<D> {
-    if !x.is_autodiff() {
-        return y;
+/// σ(x) = (1 + tanh(x/2)) / 2, σ' = σ(1 − σ).
+#[inline(always)]
+fn sigmoid_grad(x: f32) -> (f32, f32) {
+    let y = 0.5 * tanh_scalar(0.5 * x) + 0.5;
+    (y, y * (1.0 - y))
+}
+
+/// Fills `y` (the value, or c = y − x·y' when `dy` is given) and `dy` from `x`.
+#[inline(always)]
+fn fill(f: impl Fn(f32) -> (f32, f32), x: &[f32], y: &mut [f32], dy: Option<&mut [f32]>) {
+    match dy {
+        Some(dy) => {
+            for ((x, y), dy) in x.iter().zip(y.iter_mut()).zip(dy.iter_mut()) {
+                let (v, d) = f(*x);
+                (*y, *dy) = (v - *x * d, d);
+            }
+        }
+        None => x.iter().zip(y.iter_mut()).for_each(|(x, y)| *y = f(*x).0),
     }
-    y + (x.clone() - x.detach()) * dy
+}
+
+/// The same loop compiled for AVX2 (twice SSE2's width) where the CPU has it; the operations
+/// are the same, so are the results.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn fill_avx2(f: impl Fn(f32) -> (f32, f32), x: &[f32], y: &mut [f32], dy: Option<&mut [f32]>) {
+    fill(f, x, y, dy)
+}
+
+fn apply<const D: usize>(x: Tensor<D>, f: impl Fn(f32) -> (f32, f32)) -> Tensor<D> {
+    let grad = x.is_autodiff();
+    let data = x.clone().detach().into_data().convert::<f32>();
+    let shape = data.shape().clone();
+    let xs = data.as_slice::<f32>().expect("f32 data");
+    let mut y = vec![0.0; xs.len()];
+    let mut dy = if grad {
+        vec![0.0; xs.len()]
+    } else {
+        Vec::new()
+    };
+    let dy_out = grad.then_some(dy.as_mut_slice());
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        unsafe { fill_avx2(f, xs, &mut y, dy_out) };
+    } else {
+        fill(f, xs, &mut y, dy_out);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    fill(f, xs, &mut y, dy_out);
+    let device = x.device();
+    let tensor = |v: Vec<f32>| Tensor::from_data(TensorData::new(v, shape.clone()), &device);
+    if grad {
+        x * tensor(dy) + tensor(y)
+    } else {
+        tensor(y)
+    }
 }
 
 pub fn tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    let y = map_values(&x, tanh_scalar);
-    let dy = y.clone().powi_scalar(2).neg() + 1.0;
-    with_gradient(x, y, dy)
+    apply(x, tanh_grad)
 }
 
-/// σ(x) = (1 + tanh(x/2)) / 2.
 pub fn sigmoid<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    let y = map_values(&x, |v| 0.5 * tanh_scalar(0.5 * v) + 0.5);
-    let dy = y.clone() * (y.clone().neg() + 1.0);
-    with_gradient(x, y, dy)
+    apply(x, sigmoid_grad)
 }
 
 #[cfg(test)]
