@@ -6,6 +6,7 @@
 use burn::optim::{AdamState, AdaptiveMomentumState, LearningRate, ModuleOptimizer, Optimizer};
 use burn::prelude::*;
 use burn::tensor::TensorData;
+use hwmrl_agents::tensor::to_vec;
 
 #[derive(Clone, Debug)]
 pub struct Adam {
@@ -29,13 +30,6 @@ impl Adam {
     }
 }
 
-fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-    t.into_data()
-        .convert::<f32>()
-        .try_into_vec::<f32>()
-        .expect("f32 tensor")
-}
-
 impl Optimizer for Adam {
     type State<const D: usize> = AdamState<D>;
 
@@ -47,13 +41,13 @@ impl Optimizer for Adam {
         state: Option<Self::State<D>>,
     ) -> (Tensor<D>, Option<Self::State<D>>) {
         let (device, shape) = (tensor.device(), tensor.shape());
-        let mut p = values(tensor);
-        let g = values(grad);
+        let mut p = to_vec(tensor);
+        let g = to_vec(grad);
         let (time, mut m, mut v) = match state {
             Some(s) => (
                 s.momentum.time + 1,
-                values(s.momentum.moment_1),
-                values(s.momentum.moment_2),
+                to_vec(s.momentum.moment_1),
+                to_vec(s.momentum.moment_2),
             ),
             None => (1, vec![0.0; g.len()], vec![0.0; g.len()]),
         };
@@ -99,8 +93,8 @@ mod tests {
             let grads = GradientsParams::from_grads(loss.backward(), &layer);
             layer = optim.step(1e-2, layer, grads);
         }
-        let mut out = values(layer.weight.val());
-        out.extend(values(layer.bias.unwrap().val()));
+        let mut out = to_vec(layer.weight.val());
+        out.extend(to_vec(layer.bias.unwrap().val()));
         out
     }
 

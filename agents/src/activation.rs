@@ -62,11 +62,23 @@ fn fill(f: impl Fn(f32) -> (f32, f32), x: &[f32], y: &mut [f32], dy: Option<&mut
     }
 }
 
-/// The same loop compiled for AVX2 (twice SSE2's width) where the CPU has it; the operations
-/// are the same, so are the results.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn fill_avx2(f: impl Fn(f32) -> (f32, f32), x: &[f32], y: &mut [f32], dy: Option<&mut [f32]>) {
+/// [`fill`], compiled for AVX2 (twice SSE2's width) where the CPU has it; the operations are
+/// the same, so are the results.
+fn fill_fast(f: impl Fn(f32) -> (f32, f32), x: &[f32], y: &mut [f32], dy: Option<&mut [f32]>) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        fn fill_avx2(
+            f: impl Fn(f32) -> (f32, f32),
+            x: &[f32],
+            y: &mut [f32],
+            dy: Option<&mut [f32]>,
+        ) {
+            fill(f, x, y, dy)
+        }
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { fill_avx2(f, x, y, dy) };
+    }
     fill(f, x, y, dy)
 }
 
@@ -76,21 +88,8 @@ fn apply<const D: usize>(x: Tensor<D>, f: impl Fn(f32) -> (f32, f32)) -> Tensor<
     let shape = data.shape().clone();
     let xs = data.as_slice::<f32>().expect("f32 data");
     let mut y = vec![0.0; xs.len()];
-    let mut dy = if grad {
-        vec![0.0; xs.len()]
-    } else {
-        Vec::new()
-    };
-    let dy_out = grad.then_some(dy.as_mut_slice());
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        unsafe { fill_avx2(f, xs, &mut y, dy_out) };
-    } else {
-        fill(f, xs, &mut y, dy_out);
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    fill(f, xs, &mut y, dy_out);
+    let mut dy = vec![0.0; if grad { xs.len() } else { 0 }];
+    fill_fast(f, xs, &mut y, grad.then_some(dy.as_mut_slice()));
     let device = x.device();
     let tensor = |v: Vec<f32>| Tensor::from_data(TensorData::new(v, shape.clone()), &device);
     if grad {

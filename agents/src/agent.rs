@@ -72,7 +72,7 @@ impl Act {
             ActMode::Greedy => None,
         };
         let (action, log_prob) =
-            crate::distribution::choose(&crate::tensor::to_vec2(logits), n, rng);
+            crate::distribution::choose(&crate::tensor::to_vec(logits), n, rng);
         Act {
             env_actions: Actions::Discrete(action.clone()),
             heads: vec![HeadAct {

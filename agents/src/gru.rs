@@ -14,7 +14,7 @@ use crate::distribution::log_prob_entropy;
 use crate::init::{linear, HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN};
 use crate::mlp::{Activation, Mlp};
 use crate::spaces::Spaces;
-use crate::tensor::{concat_f32_fields, device_of, field_tensor, mask_tensor, to_vec, to_vec2};
+use crate::tensor::{concat_f32_fields, device_of, field_tensor, mask_tensor, to_vec};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -289,7 +289,7 @@ impl Agent for GruAgent {
         let (logits, value, h) = self.run(obs, memory.rows(&all, &device_of(self)), |c, x, h| {
             c.forward(x, h)
         });
-        memory.values = to_vec2(h);
+        memory.values = to_vec(h);
         Act::single_head(logits, value, mode, extras)
     }
 

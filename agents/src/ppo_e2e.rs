@@ -12,7 +12,7 @@ use crate::encoder::{Encoder, EncoderConfig, EncoderError};
 use crate::gru::Hidden;
 use crate::init::{linear, POLICY_GAIN, VALUE_GAIN};
 use crate::spaces::Spaces;
-use crate::tensor::{device_of, field_tensor, to_vec, to_vec2};
+use crate::tensor::{device_of, field_tensor, to_vec};
 
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -88,7 +88,7 @@ impl Agent for PpoE2eAgent {
         let all: Vec<usize> = (0..obs.batch).collect();
         let h = self.step(obs, memory.rows(&all, &device_of(self)));
         let (logits, value) = self.heads_of(h.clone());
-        memory.values = to_vec2(h);
+        memory.values = to_vec(h);
         Act::single_head(logits, value, mode, extras)
     }
 

@@ -26,14 +26,8 @@ pub fn concat_f32_fields(obs: &ObsBatch, device: &Device) -> Tensor<2> {
     Tensor::cat(parts, 1)
 }
 
-pub fn to_vec(t: Tensor<1>) -> Vec<f32> {
-    t.into_data()
-        .convert::<f32>()
-        .try_into_vec::<f32>()
-        .expect("f32 tensor")
-}
-
-pub fn to_vec2(t: Tensor<2>) -> Vec<f32> {
+/// A tensor's values in row-major order.
+pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
     t.into_data()
         .convert::<f32>()
         .try_into_vec::<f32>()

@@ -26,7 +26,7 @@ use crate::agent::{
 use crate::distribution::{choose, log_prob_entropy};
 use crate::encoder::Encoder;
 use crate::spaces::Spaces;
-use crate::tensor::{device_of, field_tensor, int_tensor, to_vec, to_vec2};
+use crate::tensor::{device_of, field_tensor, int_tensor, to_vec};
 
 /// Logit of a padded or non-candidate node.
 const MASKED: f32 = -1e9;
@@ -413,10 +413,10 @@ impl Agent for HwmAgent {
         let visual = self.encoder.visual(obs, &device);
         let x = self.encoder.step_input(visual.clone(), obs, &device);
         let h = self.encoder.cell.forward(x, tensor2(h0, rows, dz, &device));
-        let z = to_vec2(h.clone());
+        let z = to_vec(h.clone());
         self.put(&mut extras, "z", z.clone());
         let prev_action = field_tensor(obs, fields.prev_action, 1.0, &device);
-        let prev_v = to_vec2(prev_action.clone());
+        let prev_v = to_vec(prev_action.clone());
         let local = self.local.as_ref().map(|lm| {
             self.predict_local(
                 lm,
@@ -425,11 +425,11 @@ impl Agent for HwmAgent {
                 prev_action,
             )
         });
-        let risk_dirs = local.as_ref().map(|p| to_vec2(sigmoid(p.risk.clone())));
+        let risk_dirs = local.as_ref().map(|p| to_vec(sigmoid(p.risk.clone())));
         let feas_dirs = local
             .as_ref()
-            .map(|p| to_vec2(sigmoid(p.feasibility.clone())));
-        let latents = local.as_ref().map(|p| to_vec2(p.latents.clone()));
+            .map(|p| to_vec(sigmoid(p.feasibility.clone())));
+        let latents = local.as_ref().map(|p| to_vec(p.latents.clone()));
         let k_dz = self.cfg.horizon * dz;
         for (e, st) in memory.envs.iter_mut().enumerate() {
             let ze = &z[e * dz..(e + 1) * dz];
@@ -472,7 +472,7 @@ impl Agent for HwmAgent {
         let mut subgoals: Vec<Subgoal> = Vec::with_capacity(rows);
         if let (Some(global), Some(_)) = (&self.global, &self.high) {
             let c = self.cfg.num_categories;
-            let conf = to_vec2(global.confidence(global.semantic_logits(visual)));
+            let conf = to_vec(global.confidence(global.semantic_logits(visual)));
             let mut padded = Vec::with_capacity(rows);
             for (e, st) in memory.envs.iter_mut().enumerate() {
                 let (pos, heading) = ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
@@ -518,11 +518,11 @@ impl Agent for HwmAgent {
                     crate::tensor::float_tensor(beta.clone(), &device),
                 )
                 .expect("global model and high head");
-            let logits = to_vec2(out.logits.clone());
+            let logits = to_vec(out.logits.clone());
             let (pick, _) = choose(&logits, n, reborrow(&mut rng));
-            let q_h = to_vec2(out.q_h);
-            let node_risk = out.risk.map(to_vec2);
-            let node_feas = out.feasibility.map(to_vec2);
+            let q_h = to_vec(out.q_h);
+            let node_risk = out.risk.map(to_vec);
+            let node_feas = out.feasibility.map(to_vec);
             let mut act = HeadAct::default();
             for (e, st) in memory.envs.iter_mut().enumerate() {
                 let graph = st.graph.as_ref().expect("global model keeps a graph");
@@ -610,11 +610,8 @@ impl Agent for HwmAgent {
         extras.fields[self.extra("sub_dir")] = Buffer::F32(sub_dir.clone());
         let low_in = self.low_input(h, tensor2(sub, rows, 3, &device), local.as_ref());
         let (logits, value) = self.low.forward(low_in);
-        let (action, log_prob) = choose(
-            &to_vec2(logits),
-            self.layout.num_actions,
-            reborrow(&mut rng),
-        );
+        let (action, log_prob) =
+            choose(&to_vec(logits), self.layout.num_actions, reborrow(&mut rng));
         heads.push(HeadAct {
             acted: vec![true; rows],
             action: action.clone(),

@@ -85,7 +85,7 @@ mod tests {
             Tensor::from_floats([2.0], &d),
             Tensor::from_floats([3.0], &d),
         );
-        assert_eq!(crate::tensor::to_vec2(s), vec![0.0, 5.0]);
+        assert_eq!(crate::tensor::to_vec(s), vec![0.0, 5.0]);
     }
 
     #[test]
