@@ -23,7 +23,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         progress: ProgressReporter::Lines,
     };
     let summary = train(&exp, &opts)?;
-    let report = hwmrl::eval::evaluate(&exp, &exp.env, &run_dir, 10, 0, None)?;
+    let report = hwmrl::eval::evaluate(
+        &exp,
+        &exp.env,
+        &run_dir,
+        hwmrl::eval::EvalOptions::greedy(10, 0),
+    )?;
     println!(
         "{} env steps; eval return {:.1} ± {:.1}",
         summary.env_steps, report.mean_return, report.std_return

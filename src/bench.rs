@@ -8,7 +8,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::config::Experiment;
-use crate::eval::evaluate;
+use crate::eval::{evaluate, EvalOptions};
 use crate::progress::ProgressReporter;
 use crate::stats::{summarize, Summary};
 use crate::trainer::{train, TrainError, TrainOptions};
@@ -65,7 +65,12 @@ pub fn bench_train(
         let start = Instant::now();
         let summary = train(&exp, &opts)?;
         let wall_s = start.elapsed().as_secs_f64();
-        let report = evaluate(&exp, &exp.env, dir.path(), episodes, 1_000 + seed, None)?;
+        let report = evaluate(
+            &exp,
+            &exp.env,
+            dir.path(),
+            EvalOptions::greedy(episodes, 1_000 + seed),
+        )?;
         runs.push(SeedRun {
             seed,
             wall_s,

@@ -1,5 +1,7 @@
-//! Deterministic evaluation of a run's latest checkpoint: greedy actions, `episodes` episodes
-//! spread evenly over the envs (as SB3's `evaluate_policy`, so short episodes are not favoured).
+//! Evaluation of a run's latest checkpoint, reproducible for a seed: greedy actions (SB3's
+//! `deterministic=True`) or actions sampled from the policy with an RNG seeded from the eval
+//! seed (habitat-baselines' evaluation), `episodes` episodes spread evenly over the envs (as
+//! SB3's `evaluate_policy`, so short episodes are not favoured).
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -9,6 +11,8 @@ use std::path::{Path, PathBuf};
 use burn::prelude::*;
 use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
 use hwmrl_envs::VecEnv;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::checkpoint;
@@ -17,10 +21,44 @@ use crate::env_factory::make_vec_env;
 use crate::stats::{std_population, summarize, Summary};
 use crate::trainer::TrainError;
 
+/// How evaluation picks actions.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EvalPolicy {
+    /// The most probable action of every head.
+    #[default]
+    Greedy,
+    /// Actions sampled from the policy.
+    Sample,
+}
+
+/// What to evaluate: how many episodes, the seed of the envs (and of sampling), the policy
+/// mode and an optional JSONL trace file.
+#[derive(Clone, Copy, Debug)]
+pub struct EvalOptions<'a> {
+    pub episodes: usize,
+    pub seed: u64,
+    pub policy: EvalPolicy,
+    pub trace: Option<&'a Path>,
+}
+
+impl EvalOptions<'_> {
+    /// `episodes` greedy episodes from `seed`, no trace.
+    pub fn greedy(episodes: usize, seed: u64) -> Self {
+        Self {
+            episodes,
+            seed,
+            policy: EvalPolicy::Greedy,
+            trace: None,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct EvalReport {
     pub episodes: usize,
     pub seed: u64,
+    pub policy: EvalPolicy,
     pub mean_return: f64,
     pub std_return: f64,
     pub mean_length: f64,
@@ -42,20 +80,18 @@ pub struct EvalReport {
 }
 
 /// Evaluate `run_dir`'s latest checkpoint of `exp` on the env `env` (the run's env, possibly
-/// with evaluation overrides such as another split or scenario). With `trace`, every step of
-/// every counted episode is written there as one JSON line: `env`, `episode` (per env), `step`
-/// and the agent's record of the step (for `hwm`: sub-goal, Q_h, r̂, q̂, S, α, β, graph).
+/// with evaluation overrides such as another split or scenario). With a trace file, every step
+/// of every counted episode is written there as one JSON line: `env`, `episode` (per env),
+/// `step` and the agent's record of the step (for `hwm`: sub-goal, Q_h, r̂, q̂, S, α, β, graph).
 pub fn evaluate(
     exp: &Experiment,
     env: &EnvConfig,
     run_dir: &Path,
-    episodes: usize,
-    seed: u64,
-    trace: Option<&Path>,
+    opts: EvalOptions,
 ) -> Result<EvalReport, TrainError> {
     let ckpt = checkpoint::latest(run_dir)?;
     let mut venv = make_vec_env(env)?;
-    venv.reset(seed);
+    venv.reset(opts.seed);
     let spaces = Spaces {
         obs: venv.observation_space().clone(),
         action: venv.action_space().clone(),
@@ -67,9 +103,8 @@ pub fn evaluate(
         &device,
         Episodes {
             venv,
-            episodes,
+            opts,
             ckpt: &ckpt,
-            trace,
         },
     )??;
     let mut summary = BTreeMap::new();
@@ -83,7 +118,8 @@ pub fn evaluate(
     }
     Ok(EvalReport {
         episodes: returns.len(),
-        seed,
+        seed: opts.seed,
+        policy: opts.policy,
         mean_return: summary["return"].mean,
         std_return: std_population(&returns),
         mean_length: summary["length"].mean,
@@ -101,9 +137,8 @@ type Results = (Vec<f64>, Vec<f64>, BTreeMap<String, Vec<f64>>);
 
 struct Episodes<'a> {
     venv: VecEnv,
-    episodes: usize,
+    opts: EvalOptions<'a>,
     ckpt: &'a Path,
-    trace: Option<&'a Path>,
 }
 
 /// JSON lines written to a temporary file, renamed into place when complete.
@@ -140,17 +175,22 @@ impl WithAgent for Episodes<'_> {
     fn run<A: Agent>(mut self, agent: A) -> Self::Output {
         let agent = checkpoint::load_model(self.ckpt, agent)?;
         let n = self.venv.num_envs();
-        let targets: Vec<usize> = (0..n).map(|i| (self.episodes + i) / n).collect();
+        let targets: Vec<usize> = (0..n).map(|i| (self.opts.episodes + i) / n).collect();
         let mut counts = vec![0usize; n];
         let mut memory = agent.new_memory(n);
         let mut starts = vec![true; n];
         let (mut returns, mut lengths, mut metrics) =
             (Vec::new(), Vec::new(), BTreeMap::<String, Vec<f64>>::new());
-        let mut trace = self.trace.map(TraceFile::create).transpose()?;
+        let mut trace = self.opts.trace.map(TraceFile::create).transpose()?;
+        let mut rng = ChaCha8Rng::seed_from_u64(hwmrl_envs::splitmix64(self.opts.seed ^ 0xe7a1));
         memory.set_tracing(trace.is_some());
         let mut steps = vec![0usize; n];
         while counts.iter().zip(&targets).any(|(c, t)| c < t) {
-            let act = agent.act(self.venv.obs(), &starts, &mut memory, ActMode::Greedy);
+            let mode = match self.opts.policy {
+                EvalPolicy::Greedy => ActMode::Greedy,
+                EvalPolicy::Sample => ActMode::Sample(&mut rng),
+            };
+            let act = agent.act(self.venv.obs(), &starts, &mut memory, mode);
             if let Some(file) = trace.as_mut() {
                 for (e, record) in memory.trace().into_iter().enumerate() {
                     if counts[e] < targets[e] {

@@ -92,7 +92,8 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
-    /// Evaluate a run's latest checkpoint deterministically.
+    /// Evaluate a run's latest checkpoint: greedy actions, or with `--sample` actions sampled
+    /// from the policy (reproducible for a seed).
     Eval {
         #[arg(long)]
         run_dir: PathBuf,
@@ -115,6 +116,9 @@ enum Command {
         /// Write every step's agent record (sub-goal, parts of S, r̂, q̂, …) to this JSONL file.
         #[arg(long)]
         trace: Option<PathBuf>,
+        /// Sample actions from the policy instead of taking the most probable ones.
+        #[arg(long)]
+        sample: bool,
     },
     /// Navigation: replay one greedy episode of a run as a trace (JSONL) and a top-down PNG
     /// with the path, graph nodes, sub-goals and predicted risk.
@@ -303,6 +307,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             scenario,
             sets,
             trace,
+            sample,
         } => {
             let loaded = run_config(&run_dir, split, scenario, sets)?;
             if episodes == 0 {
@@ -312,9 +317,15 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 &loaded.config,
                 &loaded.config.env,
                 &run_dir,
-                episodes,
-                seed,
-                trace.as_deref(),
+                hwmrl::eval::EvalOptions {
+                    episodes,
+                    seed,
+                    policy: match sample {
+                        true => hwmrl::eval::EvalPolicy::Sample,
+                        false => hwmrl::eval::EvalPolicy::Greedy,
+                    },
+                    trace: trace.as_deref(),
+                },
             )
             .map_err(|e| fail(1, e))?;
             if json {

@@ -1,5 +1,6 @@
 //! The navigation agents through the CLI on a tiny budget: train `hwm` for one update, then
-//! `eval --trace` (a JSONL line per step of every counted episode) and `replay` (trace + PNG).
+//! `eval --trace` (a JSONL line per step of every counted episode), `eval --sample` and `replay`
+//! (trace + PNG).
 
 mod common;
 
@@ -92,6 +93,33 @@ fn eval_writes_one_trace_line_per_step_of_every_counted_episode() {
     }
     assert_eq!(next.len() as f64, episodes);
     assert!(!tmp.path().join("trace.jsonl.tmp").exists());
+    assert_eq!(report["policy"], "greedy");
+
+    // `--sample` draws actions from the policy, reproducibly for a seed.
+    let eval = |seed: &str, sample: bool| -> serde_json::Value {
+        let mut args = vec![
+            "eval",
+            "--run-dir",
+            run.to_str().unwrap(),
+            "--episodes",
+            "3",
+            "--scenario",
+            "dense",
+            "--set",
+            "env.nav.max_steps=40",
+            "--seed",
+            seed,
+            "--json",
+        ];
+        if sample {
+            args.push("--sample");
+        }
+        serde_json::from_str(&hwmrl(&args)).unwrap()
+    };
+    let (a, b) = (eval("5", true), eval("5", true));
+    assert_eq!(a["policy"], "sample");
+    assert_eq!(a["summary"], b["summary"]);
+    assert_ne!(a["summary"], eval("5", false)["summary"]);
 }
 
 #[test]
