@@ -789,12 +789,11 @@ impl Agent for HwmAgent {
         }
         let (logits, value) = self.low.forward(self.low_input(h, subgoal, local.as_ref()));
         let sub = f32s(&batch.extras, self.extra("subgoal"));
-        let bearing: Vec<f32> = sub.chunks(3).map(|s| s[2].atan2(s[1])).collect();
-        let valid: Vec<bool> = sub
-            .chunks(3)
-            .map(|s| s[0] > self.cfg.reach_radius)
-            .collect();
-        aux.push(("cons", consistency_loss(logits.clone(), &bearing, &valid)));
+        let reach = f32s(&batch.info, self.layout.reach);
+        aux.push((
+            "cons",
+            consistency_loss(logits.clone(), &sub, &reach, self.cfg.reach_radius),
+        ));
         let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[heads.len()]);
         heads.push(HeadEval {
             log_prob,

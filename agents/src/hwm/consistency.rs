@@ -3,7 +3,10 @@
 //! L_cons = mean over steps with a sub-goal of −log π_low(a* | s), where a* is the action that
 //! turns toward the sub-goal or moves to it: forward (1) when its bearing is within ±22.5°,
 //! else left (2) for a positive (counter-clockwise) bearing, right (3) for a negative one. Steps
-//! without a sub-goal, or already within the reached radius, are masked. It ties the low level
+//! without a sub-goal, already within the reached radius, or whose sub-goal direction the
+//! simulator's `reach` label marks as not reachable are masked: a straight line to a sub-goal
+//! behind a wall is no behaviour to copy (unmasked, it taught HWM to push into walls: 54
+//! wall contacts per static test episode against ppo_e2e's 5). It ties the low level
 //! to the high level's choice: without it the low-level head only sees the sub-goal as an input
 //! and may ignore it, so the high-level head's credit assignment would be meaningless; it is a
 //! cross-entropy (not a KL to a soft target) so it only sharpens the direction already implied.
@@ -11,6 +14,7 @@
 use burn::prelude::*;
 use burn::tensor::activation::log_softmax;
 
+use super::directions::{self, NUM_DIRECTIONS};
 use super::losses::masked_mean;
 use crate::tensor::int_tensor;
 
@@ -32,17 +36,34 @@ pub fn toward(bearing: f32) -> usize {
     }
 }
 
-/// L_cons for low-level `logits` [rows, 4]; `bearing` of the sub-goal and `valid` (has a
-/// sub-goal farther than the reached radius) per row.
-pub fn consistency_loss(logits: Tensor<2>, bearing: &[f32], valid: &[bool]) -> Tensor<1> {
+/// L_cons for low-level `logits` [rows, 4]; per row the sub-goal as (distance, cos, sin of its
+/// bearing) and the env's 8-direction `reach` label.
+pub fn consistency_loss(
+    logits: Tensor<2>,
+    subgoal: &[f32],
+    reach: &[f32],
+    reach_radius: f32,
+) -> Tensor<1> {
     let device = logits.device();
+    let bearing: Vec<f32> = subgoal.chunks(3).map(|s| s[2].atan2(s[1])).collect();
     let target: Vec<usize> = bearing.iter().map(|&b| toward(b)).collect();
+    let valid = constrained(subgoal, reach, reach_radius);
     let idx = int_tensor(&target, &device).unsqueeze_dim::<2>(1);
     let nll = log_softmax(logits, 1)
         .gather(1, idx)
         .squeeze_dim::<1>(1)
         .neg();
-    masked_mean(nll, crate::tensor::mask_tensor(valid, &device))
+    masked_mean(nll, crate::tensor::mask_tensor(&valid, &device))
+}
+
+/// The rows L_cons constrains: a sub-goal farther than `reach_radius` whose nearest direction
+/// is reachable.
+fn constrained(subgoal: &[f32], reach: &[f32], reach_radius: f32) -> Vec<bool> {
+    subgoal
+        .chunks(3)
+        .zip(reach.chunks(NUM_DIRECTIONS))
+        .map(|(s, r)| s[0] > reach_radius && r[directions::nearest(s[2].atan2(s[1]))] > 0.5)
+        .collect()
 }
 
 #[cfg(test)]
@@ -54,5 +75,28 @@ mod tests {
         assert_eq!(toward(0.1), FORWARD);
         assert_eq!(toward(1.0), LEFT);
         assert_eq!(toward(-1.0), RIGHT);
+    }
+
+    #[test]
+    fn masks_reached_and_unreachable_sub_goals() {
+        let sub = |d: f32, b: f32| [d, b.cos(), b.sin()];
+        // Ahead and reachable; ahead but blocked; reached; to the left (direction 2), reachable.
+        let subgoal: Vec<f32> =
+            [sub(3.0, 0.0), sub(3.0, 0.1), sub(0.2, 0.0), sub(2.0, 1.6)].concat();
+        let mut reach = vec![1.0; 4 * NUM_DIRECTIONS];
+        reach[NUM_DIRECTIONS] = 0.0;
+        reach[3 * NUM_DIRECTIONS] = 0.0;
+        assert_eq!(
+            constrained(&subgoal, &reach, 0.5),
+            [true, false, false, true]
+        );
+
+        // Only the constrained rows count: their targets are FORWARD and LEFT.
+        let d = Device::flex();
+        let logits = Tensor::<2>::from_floats([[0.0, 2.0, 0.0, 0.0]; 4], &d);
+        let got = crate::tensor::to_vec(consistency_loss(logits, &subgoal, &reach, 0.5))[0];
+        let lse = (3.0f32 + 2.0f32.exp()).ln();
+        let want = ((lse - 2.0) + lse) / 2.0;
+        assert!((got - want).abs() < 1e-5, "{got} vs {want}");
     }
 }

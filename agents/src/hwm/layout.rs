@@ -13,7 +13,7 @@ pub enum HwmError {
 }
 
 /// Where the fields HWM reads sit in the env's spaces. Info indices are `usize::MAX` when the
-/// component that reads them is switched off.
+/// component that reads them is switched off (`reach` is always read: L_cons masks with it).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Layout {
     pub alert: Option<usize>,
@@ -44,7 +44,7 @@ impl Layout {
         Ok(Self {
             alert: spaces.obs.index_of("alert"),
             semantic: info("semantic", cfg.global_model, "the semantic head")?,
-            reach: info("reach", cfg.local_model, "the feasibility head")?,
+            reach: info("reach", true, "the feasibility head and L_cons")?,
             contact_moving: info("contact_moving", cfg.local_model, "the risk label")?,
             d_obs: info("d_obs", cfg.local_model, "the risk label")?,
             num_actions: spaces.num_actions(),
