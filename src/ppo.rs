@@ -109,7 +109,12 @@ pub fn update<A: Agent>(
                 add(&format!("train/{p}clip_fraction"), clipped);
                 approx_kls.push(kl);
 
-                loss = loss + pg_loss + v_loss * cfg.vf_coef - entropy * cfg.ent_coef;
+                // A head's terms are means over the steps where it acted; weighting them by
+                // the share of the minibatch those steps are makes every decision count the
+                // same in the shared layers, whichever head made it (1 for a head acting
+                // every step).
+                let share = rows.len() as f64 / all.acted.len() as f64;
+                loss = loss + (pg_loss + v_loss * cfg.vf_coef - entropy * cfg.ent_coef) * share;
             }
 
             for (name, aux) in eval.aux_losses {
