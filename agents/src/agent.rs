@@ -2,7 +2,8 @@
 //!
 //! An agent has one or more policy *heads*. Each head has its own action distribution and value
 //! estimate, and may act only on some steps (a high-level head that picks a sub-goal every M
-//! steps); steps where a head did not act are masked out of its loss. At rollout time the agent
+//! steps); steps where a head did not act are masked out of its loss, which is weighted by the
+//! share of steps where it did, so every decision counts once. At rollout time the agent
 //! samples (`act`); in the PPO update it re-evaluates stored actions (`evaluate`) and returns any
 //! named auxiliary losses, which the trainer weights from the config.
 
