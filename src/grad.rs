@@ -65,6 +65,7 @@ pub fn clip_global_norm<M: Module>(
 mod tests {
     use super::*;
     use burn::nn::LinearConfig;
+    use hwmrl_agents::tensor::to_vec;
 
     #[test]
     fn clips_the_joint_norm_not_each_tensor() {
@@ -82,18 +83,8 @@ mod tests {
         };
         layer.visit(&mut after);
         assert!((after.total.sqrt() - 1.0).abs() < 1e-4);
-        let w = grads
-            .get::<2>(layer.weight.id)
-            .unwrap()
-            .into_data()
-            .to_vec::<f32>()
-            .unwrap();
-        let b = grads
-            .get::<1>(layer.bias.as_ref().unwrap().id)
-            .unwrap()
-            .into_data()
-            .to_vec::<f32>()
-            .unwrap();
+        let w = to_vec(grads.get::<2>(layer.weight.id).unwrap());
+        let b = to_vec(grads.get::<1>(layer.bias.as_ref().unwrap().id).unwrap());
         // The ratio between tensors is kept (per-tensor clipping would not keep it).
         assert!((w[0] / b[0] - 1.0).abs() < 1e-5);
     }
