@@ -5,8 +5,7 @@
 //! else left (2) for a positive (counter-clockwise) bearing, right (3) for a negative one. Steps
 //! without a sub-goal, already within the reached radius, or whose sub-goal direction the
 //! simulator's `reach` label marks as not reachable are masked: a straight line to a sub-goal
-//! behind a wall is no behaviour to copy (unmasked, it taught HWM to push into walls: 54
-//! wall contacts per static test episode against ppo_e2e's 5). It ties the low level
+//! behind a wall is no behaviour to copy. It ties the low level
 //! to the high level's choice: without it the low-level head only sees the sub-goal as an input
 //! and may ignore it, so the high-level head's credit assignment would be meaningless; it is a
 //! cross-entropy (not a KL to a soft target) so it only sharpens the direction already implied.
@@ -47,7 +46,7 @@ pub fn consistency_loss(
     let device = logits.device();
     let bearing: Vec<f32> = subgoal.chunks(3).map(|s| s[2].atan2(s[1])).collect();
     let target: Vec<usize> = bearing.iter().map(|&b| toward(b)).collect();
-    let valid = constrained(subgoal, reach, reach_radius);
+    let valid = constrained(subgoal, &bearing, reach, reach_radius);
     let idx = int_tensor(&target, &device).unsqueeze_dim::<2>(1);
     let nll = log_softmax(logits, 1)
         .gather(1, idx)
@@ -58,11 +57,12 @@ pub fn consistency_loss(
 
 /// The rows L_cons constrains: a sub-goal farther than `reach_radius` whose nearest direction
 /// is reachable.
-fn constrained(subgoal: &[f32], reach: &[f32], reach_radius: f32) -> Vec<bool> {
+fn constrained(subgoal: &[f32], bearing: &[f32], reach: &[f32], reach_radius: f32) -> Vec<bool> {
     subgoal
         .chunks(3)
+        .zip(bearing)
         .zip(reach.chunks(NUM_DIRECTIONS))
-        .map(|(s, r)| s[0] > reach_radius && r[directions::nearest(s[2].atan2(s[1]))] > 0.5)
+        .map(|((s, &b), r)| s[0] > reach_radius && r[directions::nearest(b)] > 0.5)
         .collect()
 }
 
@@ -86,8 +86,9 @@ mod tests {
         let mut reach = vec![1.0; 4 * NUM_DIRECTIONS];
         reach[NUM_DIRECTIONS] = 0.0;
         reach[3 * NUM_DIRECTIONS] = 0.0;
+        let bearing = [0.0, 0.1, 0.0, 1.6];
         assert_eq!(
-            constrained(&subgoal, &reach, 0.5),
+            constrained(&subgoal, &bearing, &reach, 0.5),
             [true, false, false, true]
         );
 
