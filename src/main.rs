@@ -320,9 +320,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 hwmrl::eval::EvalOptions {
                     episodes,
                     seed,
-                    policy: match sample {
-                        true => hwmrl::eval::EvalPolicy::Sample,
-                        false => hwmrl::eval::EvalPolicy::Greedy,
+                    policy: if sample {
+                        hwmrl::eval::EvalPolicy::Sample
+                    } else {
+                        hwmrl::eval::EvalPolicy::Greedy
                     },
                     trace: trace.as_deref(),
                 },
