@@ -9,7 +9,7 @@ use super::config::HwmConfig;
 use super::consistency::consistency_loss;
 use super::directions::{self, NUM_DIRECTIONS};
 use super::global_model::{downsample, GlobalModel};
-use super::graph::{node_feature_len, Sighting, TopoGraph};
+use super::graph::{node_feature_len, Sighting, TopoGraph, GOAL_NODE};
 use super::labels::rollout_labels;
 pub use super::layout::HwmError;
 use super::layout::Layout;
@@ -544,7 +544,7 @@ impl Agent for HwmAgent {
                     st.subgoal = if graph.is_candidate(pick[e]) {
                         pick[e]
                     } else {
-                        0
+                        GOAL_NODE
                     };
                     st.since_high = 0;
                 }
@@ -788,12 +788,22 @@ impl Agent for HwmAgent {
             heads.push(self.high_eval(batch, h.clone(), local.as_ref()));
         }
         let (logits, value) = self.low.forward(self.low_input(h, subgoal, local.as_ref()));
-        let sub = f32s(&batch.extras, self.extra("subgoal"));
-        let reach = f32s(&batch.info, self.layout.reach);
-        aux.push((
-            "cons",
-            consistency_loss(logits.clone(), &sub, &reach, self.cfg.reach_radius),
-        ));
+        if self.global.is_some() {
+            let sub = f32s(&batch.extras, self.extra("subgoal"));
+            // The high head's action is the current sub-goal node.
+            let is_goal: Vec<bool> = batch.actions[0].iter().map(|&n| n == GOAL_NODE).collect();
+            let reach = f32s(&batch.info, self.layout.reach);
+            aux.push((
+                "cons",
+                consistency_loss(
+                    logits.clone(),
+                    &sub,
+                    &is_goal,
+                    &reach,
+                    self.cfg.reach_radius,
+                ),
+            ));
+        }
         let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[heads.len()]);
         heads.push(HeadEval {
             log_prob,

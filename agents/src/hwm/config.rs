@@ -80,7 +80,10 @@ impl HwmConfig {
         if self.local_model {
             names.extend(["reach", "risk"]);
         }
-        names.push("cons");
+        // L_cons ties the low level to the high level's sub-goal choice: none without a graph.
+        if self.global_model {
+            names.push("cons");
+        }
         if self.local_model {
             names.push("latent");
         }

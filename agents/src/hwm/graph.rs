@@ -14,6 +14,9 @@ use serde::{Deserialize, Serialize};
 
 use super::directions::{self, NUM_DIRECTIONS};
 
+/// The index of the goal node.
+pub const GOAL_NODE: usize = 0;
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum NodeKind {
     Goal,
@@ -128,7 +131,7 @@ impl TopoGraph {
             let goal = self.blank(s.goal, NodeKind::Goal, s);
             self.nodes.push(goal);
         }
-        self.nodes[0].pos = s.goal;
+        self.nodes[GOAL_NODE].pos = s.goal;
         let explored = [NodeKind::Explored, NodeKind::Key];
         let here = match self.nearest(s.pos, &explored) {
             Some((i, d)) if d <= self.d_node => Some(i),
