@@ -255,14 +255,22 @@ impl VecEnv {
         if self.threads <= 1 {
             work.iter_mut().for_each(Work::run);
         } else {
-            let chunk = n.div_ceil(self.threads);
+            // Each worker takes the next env from a queue rather than a fixed share: a reset
+            // (new scene, obstacle routes) costs many steps, and a fixed split would leave the
+            // other workers waiting for it.
+            let (tx, rx) = crossbeam::channel::bounded(n);
+            for w in work.iter_mut() {
+                tx.send(w).expect("queue holds every env");
+            }
+            drop(tx);
+            let drain =
+                |rx: crossbeam::channel::Receiver<&mut Work<'_>>| rx.iter().for_each(|w| w.run());
             crossbeam::scope(|s| {
-                let mut chunks = work.chunks_mut(chunk);
-                let first = chunks.next().expect("at least one env");
-                for c in chunks {
-                    s.spawn(move |_| c.iter_mut().for_each(Work::run));
+                for _ in 1..self.threads.min(n) {
+                    let rx = rx.clone();
+                    s.spawn(move |_| drain(rx));
                 }
-                first.iter_mut().for_each(Work::run);
+                drain(rx);
             })
             .expect("an env panicked during step");
         }
