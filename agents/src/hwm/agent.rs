@@ -173,7 +173,7 @@ impl HwmAgent {
                 .cfg
                 .global_model
                 .then(|| TopoGraph::new(self.cfg.max_nodes, self.cfg.d_node)),
-            subgoal: 0,
+            subgoal: GOAL_NODE,
             since_high: self.cfg.high_period,
             weights: AdaptiveWeights::new(&self.cfg),
         }
@@ -586,7 +586,7 @@ impl Agent for HwmAgent {
             for e in 0..rows {
                 let (d, c, s) = (goal[e * dg], goal[e * dg + 1], goal[e * dg + 2]);
                 subgoals.push(Subgoal {
-                    node: 0,
+                    node: GOAL_NODE,
                     dist: d,
                     bearing: s.atan2(c),
                     decided: false,

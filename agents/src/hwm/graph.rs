@@ -253,7 +253,7 @@ impl TopoGraph {
             let (d, b) = self.relative(i, pos, heading);
             let rest = &mut row[d_latent + categories..];
             rest[0] = node.visits as f32 / SCALE;
-            rest[1] = dist(node.pos, self.nodes[0].pos) / SCALE;
+            rest[1] = dist(node.pos, self.nodes[GOAL_NODE].pos) / SCALE;
             rest[2] = node.risk;
             rest[3 + node.kind.index()] = 1.0;
             rest[7] = d / SCALE;
