@@ -10,6 +10,10 @@ use clap::{Parser, Subcommand};
 // Training allocates many short-lived tensors; mimalloc makes that markedly cheaper than glibc.
 #[global_allocator]
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
+/// mimalloc v3's `mi_option_purge_delay` (the sys crate names no constant for it).
+const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
+
 use hwmrl::config::{self, Experiment, Loaded};
 use hwmrl::progress::ProgressReporter;
 use hwmrl::trainer::{train, TrainOptions};
@@ -162,6 +166,11 @@ fn fail(code: u8, message: impl ToString) -> Failure {
 }
 
 fn main() -> ExitCode {
+    // Keep freed memory mapped rather than hand it back to the OS: each update frees and
+    // reallocates the same tensors, and the kernel zeroed every re-faulted page (85k page faults
+    // and 11% more CPU time over 10 hwm updates, `perf stat`).
+    // SAFETY: sets a plain option before any other thread exists.
+    unsafe { libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, -1) };
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
