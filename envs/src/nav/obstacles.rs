@@ -76,6 +76,11 @@ pub fn spawn(
     }
     let mut peds: Vec<Pedestrian> = Vec::with_capacity(p.count);
     let total: f32 = p.pattern_weights.iter().sum();
+    let disc_at = |pos| Disc {
+        pos,
+        radius: p.radius,
+        height: PEDESTRIAN_HEIGHT,
+    };
     while peds.len() < p.count {
         let mut placed = false;
         for _ in 0..200 {
@@ -92,17 +97,12 @@ pub fn spawn(
                 }
                 pick -= w;
             }
-            let Some((route, looped)) = route(pattern, grid, &free, robot_path, rng) else {
-                continue;
+            let fits = |pos| {
+                let disc = disc_at(pos);
+                disc.gap(robot) >= clearance && peds.iter().all(|o| o.disc.gap(&disc) >= 0.1)
             };
-            let disc = Disc {
-                pos: route[0],
-                radius: p.radius,
-                height: PEDESTRIAN_HEIGHT,
-            };
-            let far_from_robot = disc.gap(robot) >= clearance;
-            let apart = peds.iter().all(|o| o.disc.gap(&disc) >= 0.1);
-            if far_from_robot && apart {
+            if let Some((route, looped)) = route(pattern, grid, &free, robot_path, fits, rng) {
+                let disc = disc_at(route[0]);
                 let speed = if p.speed_max > p.speed_min {
                     rng.random_range(p.speed_min..p.speed_max)
                 } else {
@@ -153,11 +153,15 @@ fn ray_on_grid(grid: &NavGrid, from: Vec2, dir: Vec2, max: f32) -> Vec2 {
     last
 }
 
+/// A route for `pattern` that starts where `fits`. The start is checked after the pattern's
+/// last random draw, so a rejected start uses the same random numbers as an accepted one, and
+/// before the A* legs, which are most of a dense reset.
 fn route(
     pattern: Pattern,
     grid: &NavGrid,
     free: &[u32],
     robot_path: &[Vec2],
+    fits: impl Fn(Vec2) -> bool,
     rng: &mut impl Rng,
 ) -> Option<(Vec<Vec2>, bool)> {
     if free.is_empty() {
@@ -167,6 +171,9 @@ fn route(
         Pattern::Patrol => {
             let n = rng.random_range(2..=4);
             let points: Vec<Vec2> = (0..n).map(|_| random_free(grid, free, rng)).collect();
+            if !fits(points[0]) {
+                return None;
+            }
             let mut route = vec![points[0]];
             for k in 0..n {
                 let leg = grid.path(points[k], points[(k + 1) % n])?;
@@ -178,7 +185,7 @@ fn route(
             let a = random_free(grid, free, rng);
             let dir = from_heading(rng.random_range(0..8) as f32 * std::f32::consts::FRAC_PI_4);
             let b = ray_on_grid(grid, a, dir, rng.random_range(1.5..4.0));
-            (a.distance(b) >= 0.8).then_some((vec![a, b], false))
+            (a.distance(b) >= 0.8 && fits(a)).then_some((vec![a, b], false))
         }
         Pattern::Crossing => {
             if robot_path.len() < 6 {
@@ -196,11 +203,8 @@ fn route(
             if a.distance(b) < 1.0 || !grid.cell(c).is_some_and(|i| grid.is_free(i, false)) {
                 return None;
             }
-            Some(if rng.random_bool(0.5) {
-                (vec![a, b], false)
-            } else {
-                (vec![b, a], false)
-            })
+            let (a, b) = if rng.random_bool(0.5) { (a, b) } else { (b, a) };
+            fits(a).then_some((vec![a, b], false))
         }
     }
 }
