@@ -86,7 +86,10 @@ fn act_build_labels_evaluate_end_to_end() {
         assert!(to_vec(l.clone())[0].is_finite(), "{n}");
     }
     let metrics: Vec<&str> = eval.aux_metrics.iter().map(|(n, _)| *n).collect();
-    assert_eq!(metrics, ["risk_acc", "risk_auc"]);
+    assert_eq!(
+        metrics,
+        ["reach_auc", "reach_base_loss", "risk_acc", "risk_auc"]
+    );
 }
 
 fn assert_close(a: &[f32], b: &[f32], what: &str) {

@@ -14,7 +14,7 @@ use super::labels::rollout_labels;
 pub use super::layout::HwmError;
 use super::layout::Layout;
 use super::local_model::{LocalModel, LocalPrediction};
-use super::losses::{accuracy_auc, bce_with_logits, masked_mean};
+use super::losses::{accuracy_auc, base_rate_bce, bce_with_logits, masked_mean};
 use super::memory::{EnvState, HwmMemory};
 use super::policy::{needs_decision, HighHead, LowHead, DIST_SCALE};
 use super::safety::{aggregate, at_directions, AdaptiveWeights};
@@ -753,10 +753,16 @@ impl Agent for HwmAgent {
         });
         if let Some(p) = &local {
             let reach = field_tensor(&batch.info, self.layout.reach, 1.0, &device);
+            let (qv, rv) = (
+                to_vec(sigmoid(p.feasibility.clone().detach())),
+                to_vec(reach.clone()),
+            );
             aux.push((
                 "reach",
                 bce_with_logits(p.feasibility.clone(), reach).mean(),
             ));
+            metrics.push(("reach_auc", accuracy_auc(&qv, &rv, &vec![1.0; rv.len()]).1));
+            metrics.push(("reach_base_loss", base_rate_bce(&rv)));
             let idx = int_tensor(&sub_dir, &device).unsqueeze_dim::<2>(1);
             let risk_logit = p.risk.clone().gather(1, idx).squeeze_dim::<1>(1);
             let lab = |name: &str, cols: usize| {

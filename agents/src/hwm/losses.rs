@@ -17,9 +17,10 @@ pub fn bce_with_logits<const D: usize>(logits: Tensor<D>, target: Tensor<D>) -> 
 }
 
 /// Accuracy of `p > ½` and the ROC AUC (ties count ½) over the labelled rows; the AUC is ½
-/// when one class is missing.
+/// when one class is missing. The AUC is the Mann–Whitney statistic from mid-ranks, so a
+/// minibatch of per-direction labels (thousands of rows) costs a sort, not all pairs.
 pub fn accuracy_auc(p: &[f32], y: &[f32], mask: &[f32]) -> (f64, f64) {
-    let rows: Vec<(f32, bool)> = (0..p.len())
+    let mut rows: Vec<(f32, bool)> = (0..p.len())
         .filter(|&i| mask[i] > 0.5)
         .map(|i| (p[i], y[i] > 0.5))
         .collect();
@@ -28,23 +29,33 @@ pub fn accuracy_auc(p: &[f32], y: &[f32], mask: &[f32]) -> (f64, f64) {
     }
     let correct = rows.iter().filter(|&&(p, y)| (p > 0.5) == y).count();
     let acc = correct as f64 / rows.len() as f64;
-    let (pos, neg): (Vec<&(f32, bool)>, Vec<_>) = rows.iter().partition(|r| r.1);
-    if pos.is_empty() || neg.is_empty() {
+    let pos = rows.iter().filter(|r| r.1).count();
+    let neg = rows.len() - pos;
+    if pos == 0 || neg == 0 {
         return (acc, 0.5);
     }
-    let mut wins = 0.0;
-    for a in &pos {
-        for b in &neg {
-            wins += if a.0 > b.0 {
-                1.0
-            } else if a.0 == b.0 {
-                0.5
-            } else {
-                0.0
-            };
-        }
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Sum of the positives' 1-based ranks, each tie group sharing its mean rank.
+    let mut rank_sum = 0.0;
+    let mut i = 0;
+    while i < rows.len() {
+        let j = i + rows[i..].iter().take_while(|r| r.0 == rows[i].0).count();
+        let mid = (i + 1 + j) as f64 / 2.0;
+        rank_sum += mid * rows[i..j].iter().filter(|r| r.1).count() as f64;
+        i = j;
     }
-    (acc, wins / (pos.len() * neg.len()) as f64)
+    let u = rank_sum - (pos * (pos + 1)) as f64 / 2.0;
+    (acc, u / (pos * neg) as f64)
+}
+
+/// The binary cross-entropy of always predicting the labels' mean: what a head that learned
+/// nothing but the base rate scores, to read its loss against.
+pub fn base_rate_bce(y: &[f32]) -> f64 {
+    if y.is_empty() {
+        return 0.0;
+    }
+    let m = (y.iter().map(|&v| v as f64).sum::<f64>() / y.len() as f64).clamp(1e-7, 1.0 - 1e-7);
+    -(m * m.ln() + (1.0 - m) * (1.0 - m).ln())
 }
 
 #[cfg(test)]
@@ -57,6 +68,46 @@ mod tests {
         let m = [1.0; 4];
         assert_eq!(accuracy_auc(&[0.1, 0.2, 0.8, 0.9], &y, &m), (1.0, 1.0));
         assert_eq!(accuracy_auc(&[0.9, 0.8, 0.2, 0.1], &y, &m).1, 0.0);
+    }
+
+    /// The rank form against the definition: the share of (positive, negative) pairs ordered
+    /// right, ties ½, on scores with many ties and a mask.
+    #[test]
+    fn auc_from_ranks_matches_the_pairwise_count() {
+        let n = 300;
+        let p: Vec<f32> = (0..n).map(|i| ((i * 37) % 11) as f32 / 10.0).collect();
+        let y: Vec<f32> = (0..n)
+            .map(|i| ((i * 13 + i / 7) % 3 == 0) as u8 as f32)
+            .collect();
+        let m: Vec<f32> = (0..n).map(|i| (i % 5 != 0) as u8 as f32).collect();
+        let (mut wins, mut pairs) = (0.0, 0.0);
+        for a in (0..n).filter(|&i| m[i] > 0.5 && y[i] > 0.5) {
+            for b in (0..n).filter(|&i| m[i] > 0.5 && y[i] < 0.5) {
+                pairs += 1.0;
+                wins += if p[a] > p[b] {
+                    1.0
+                } else if p[a] == p[b] {
+                    0.5
+                } else {
+                    0.0
+                };
+            }
+        }
+        let auc = accuracy_auc(&p, &y, &m).1;
+        assert!(
+            (auc - wins / pairs).abs() < 1e-12,
+            "{auc} vs {}",
+            wins / pairs
+        );
+        assert!(auc != 0.5);
+    }
+
+    #[test]
+    fn base_rate_bce_is_the_entropy_of_the_label_mean() {
+        assert!((base_rate_bce(&[1.0, 0.0]) - 2f64.ln()).abs() < 1e-12);
+        let h = -(0.75f64 * 0.75f64.ln() + 0.25 * 0.25f64.ln());
+        assert!((base_rate_bce(&[1.0, 1.0, 1.0, 0.0]) - h).abs() < 1e-12);
+        assert!(base_rate_bce(&[1.0, 1.0]) < 1e-5);
     }
 
     #[test]
