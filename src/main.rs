@@ -7,16 +7,16 @@ use std::sync::Arc;
 
 use clap::{Parser, Subcommand};
 
+use hwmrl::config::{self, Experiment, Loaded};
+use hwmrl::progress::ProgressReporter;
+use hwmrl::trainer::{train, TrainOptions};
+
 // Training allocates many short-lived tensors; mimalloc makes that markedly cheaper than glibc.
 #[global_allocator]
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 /// mimalloc v3's `mi_option_purge_delay` (the sys crate names no constant for it).
 const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
-
-use hwmrl::config::{self, Experiment, Loaded};
-use hwmrl::progress::ProgressReporter;
-use hwmrl::trainer::{train, TrainOptions};
 
 #[derive(Parser)]
 #[command(
@@ -167,8 +167,8 @@ fn fail(code: u8, message: impl ToString) -> Failure {
 
 fn main() -> ExitCode {
     // Keep freed memory mapped rather than hand it back to the OS: each update frees and
-    // reallocates the same tensors, and the kernel zeroed every re-faulted page (85k page faults
-    // and 11% more CPU time over 10 hwm updates, `perf stat`).
+    // reallocates the same tensors, and the kernel zeroed every re-faulted page (79k-85k page
+    // faults and 4-11% more CPU time over 10 hwm updates, `perf stat`).
     // SAFETY: sets a plain option before any other thread exists.
     unsafe { libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, -1) };
     match run(Cli::parse()) {

@@ -751,18 +751,18 @@ impl Agent for HwmAgent {
                 prev_action,
             )
         });
+        // The reach labels on the host, for the metrics and L_cons.
+        let reach = f32s(&batch.info, self.layout.reach);
         if let Some(p) = &local {
-            let reach = field_tensor(&batch.info, self.layout.reach, 1.0, &device);
-            let (qv, rv) = (
-                to_vec(sigmoid(p.feasibility.clone().detach())),
-                to_vec(reach.clone()),
-            );
+            let target = field_tensor(&batch.info, self.layout.reach, 1.0, &device);
+            let q = to_vec(sigmoid(p.feasibility.clone().detach()));
             aux.push((
                 "reach",
-                bce_with_logits(p.feasibility.clone(), reach).mean(),
+                bce_with_logits(p.feasibility.clone(), target).mean(),
             ));
-            metrics.push(("reach_auc", accuracy_auc(&qv, &rv, &vec![1.0; rv.len()]).1));
-            metrics.push(("reach_base_loss", base_rate_bce(&rv)));
+            let all = vec![1.0; reach.len()];
+            metrics.push(("reach_auc", accuracy_auc(&q, &reach, &all).1));
+            metrics.push(("reach_base_loss", base_rate_bce(&reach)));
             let idx = int_tensor(&sub_dir, &device).unsqueeze_dim::<2>(1);
             let risk_logit = p.risk.clone().gather(1, idx).squeeze_dim::<1>(1);
             let lab = |name: &str, cols: usize| {
@@ -798,7 +798,6 @@ impl Agent for HwmAgent {
             let sub = f32s(&batch.extras, self.extra("subgoal"));
             // The high head's action is the current sub-goal node.
             let is_goal: Vec<bool> = batch.actions[0].iter().map(|&n| n == GOAL_NODE).collect();
-            let reach = f32s(&batch.info, self.layout.reach);
             aux.push((
                 "cons",
                 consistency_loss(
