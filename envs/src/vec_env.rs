@@ -77,6 +77,9 @@ struct Slot {
 pub struct VecEnv {
     slots: Vec<Slot>,
     threads: usize,
+    /// `threads - 1` workers kept for the VecEnv's life: a thread spawned per step costs more
+    /// than a navigation env step (on this machine each new stack is a fresh 2 MiB huge page).
+    pool: Option<rayon::ThreadPool>,
     obs_space: ObsSpace,
     info_space: ObsSpace,
     action_space: ActionSpace,
@@ -110,6 +113,13 @@ impl VecEnv {
             threads
         }
         .min(n);
+        let pool = (threads > 1).then(|| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads - 1)
+                .thread_name(|i| format!("vec-env-{i}"))
+                .build()
+                .expect("the VecEnv's worker threads start")
+        });
         Self {
             slots: envs
                 .into_iter()
@@ -120,6 +130,7 @@ impl VecEnv {
                 })
                 .collect(),
             threads,
+            pool,
             obs: ObsBatch::zeros(&obs_space, n),
             final_obs: ObsBatch::zeros(&obs_space, n),
             info: ObsBatch::zeros(&info_space, n),
@@ -252,27 +263,29 @@ impl VecEnv {
             )
             .collect();
 
-        if self.threads <= 1 {
-            work.iter_mut().for_each(Work::run);
-        } else {
-            // Each worker takes the next env from a queue rather than a fixed share: a reset
-            // (new scene, obstacle routes) costs many steps, and a fixed split would leave the
-            // other workers waiting for it.
-            let (tx, rx) = crossbeam::channel::bounded(n);
-            for w in work.iter_mut() {
-                tx.send(w).expect("queue holds every env");
-            }
-            drop(tx);
-            let drain =
-                |rx: crossbeam::channel::Receiver<&mut Work<'_>>| rx.iter().for_each(|w| w.run());
-            crossbeam::scope(|s| {
-                for _ in 1..self.threads.min(n) {
-                    let rx = rx.clone();
-                    s.spawn(move |_| drain(rx));
+        match &self.pool {
+            None => work.iter_mut().for_each(Work::run),
+            Some(pool) => {
+                // Each worker takes the next env from a queue rather than a fixed share: a reset
+                // (new scene, obstacle routes) costs many steps, and a fixed split would leave
+                // the other workers waiting for it.
+                let (tx, rx) = crossbeam::channel::bounded(n);
+                for w in work.iter_mut() {
+                    tx.send(w).expect("queue holds every env");
                 }
-                drain(rx);
-            })
-            .expect("an env panicked during step");
+                drop(tx);
+                let drain = |rx: crossbeam::channel::Receiver<&mut Work<'_>>| {
+                    rx.iter().for_each(|w| w.run())
+                };
+                // This thread drains too; the pool's threads join it.
+                pool.in_place_scope(|s| {
+                    for _ in 0..pool.current_num_threads() {
+                        let rx = rx.clone();
+                        s.spawn(move |_| drain(rx));
+                    }
+                    drain(rx);
+                });
+            }
         }
         self.finished = work.into_iter().filter_map(|w| w.record).collect();
     }

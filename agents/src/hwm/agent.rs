@@ -499,8 +499,9 @@ impl Agent for HwmAgent {
             let cat = |f: fn(&super::graph::Padded) -> &Vec<f32>| {
                 padded
                     .iter()
-                    .flat_map(|p| f(p).clone())
-                    .collect::<Vec<f32>>()
+                    .map(|p| f(p).as_slice())
+                    .collect::<Vec<_>>()
+                    .concat()
             };
             self.put(&mut extras, "nodes", cat(|p| &p.features));
             self.put(&mut extras, "adj", cat(|p| &p.adjacency));
