@@ -1,9 +1,9 @@
 //! tanh and sigmoid that are fast on the CPU.
 //!
 //! The flex backend evaluates `tanh` with scalar libm calls, which made up 60% of a CartPole
-//! PPO run. Here one pass over the raw buffer computes the value y (a vectorisable rational
+//! PPO run. Here vectorised passes over the raw buffer compute the value y (a rational
 //! approximation: Eigen's `generic_fast_tanh_float`, max error a few ulp), the derivative
-//! y' and c = y − x·y'; the output is `x·y' + c`, which equals y in value and has y' as its
+//! y' from y, and c = y − x·y'; the output is `x·y' + c`, which equals y in value and has y' as its
 //! gradient, at the cost of two autodiff ops.
 
 use burn::prelude::*;
@@ -34,62 +34,91 @@ pub fn tanh_scalar(x: f32) -> f32 {
     x * p / q
 }
 
-/// Value and derivative of tanh at x.
+/// tanh' from the value y = tanh(x).
 #[inline(always)]
-fn tanh_grad(x: f32) -> (f32, f32) {
-    let y = tanh_scalar(x);
-    (y, 1.0 - y * y)
+fn tanh_slope(y: f32) -> f32 {
+    1.0 - y * y
 }
 
-/// σ(x) = (1 + tanh(x/2)) / 2, σ' = σ(1 − σ).
+/// σ(x) = (1 + tanh(x/2)) / 2.
 #[inline(always)]
-fn sigmoid_grad(x: f32) -> (f32, f32) {
-    let y = 0.5 * tanh_scalar(0.5 * x) + 0.5;
-    (y, y * (1.0 - y))
+fn sigmoid_scalar(x: f32) -> f32 {
+    0.5 * tanh_scalar(0.5 * x) + 0.5
 }
 
-/// Fills `y` (the value, or c = y − x·y' when `dy` is given) and `dy` from `x`.
+/// σ' = σ(1 − σ), from the value.
 #[inline(always)]
-fn fill(f: impl Fn(f32) -> (f32, f32), x: &[f32], y: &mut [f32], dy: Option<&mut [f32]>) {
-    match dy {
-        Some(dy) => {
-            for ((x, y), dy) in x.iter().zip(y.iter_mut()).zip(dy.iter_mut()) {
-                let (v, d) = f(*x);
-                (*y, *dy) = (v - *x * d, d);
-            }
-        }
-        None => x.iter().zip(y.iter_mut()).for_each(|(x, y)| *y = f(*x).0),
+fn sigmoid_slope(y: f32) -> f32 {
+    y * (1.0 - y)
+}
+
+/// `x.iter().map(f).collect()`, without zeroing the buffer first, and inlined so that it
+/// compiles with the caller's target features (`collect` is not, and stays SSE2).
+#[inline(always)]
+fn map_collect(x: &[f32], f: impl Fn(f32) -> f32) -> Vec<f32> {
+    let mut out = Vec::with_capacity(x.len());
+    for (o, &x) in out.spare_capacity_mut().iter_mut().zip(x) {
+        o.write(f(x));
     }
+    // SAFETY: the capacity is at least x.len(), and the loop wrote the first x.len() elements.
+    unsafe { out.set_len(x.len()) };
+    out
 }
 
-/// [`fill`], compiled for AVX2 (twice SSE2's width) where the CPU has it; the operations are
+/// y = f(x) and, with `grad`, y' = slope(y) with y replaced by c = y − x·y'.
+#[inline(always)]
+fn eval(
+    f: impl Fn(f32) -> f32,
+    slope: impl Fn(f32) -> f32,
+    x: &[f32],
+    grad: bool,
+) -> (Vec<f32>, Vec<f32>) {
+    let mut y = map_collect(x, f);
+    if !grad {
+        return (y, Vec::new());
+    }
+    let dy = map_collect(&y, slope);
+    for ((y, &x), &d) in y.iter_mut().zip(x).zip(&dy) {
+        *y -= x * d;
+    }
+    (y, dy)
+}
+
+/// [`eval`], compiled for AVX2 (twice SSE2's width) where the CPU has it; the operations are
 /// the same, so are the results.
-fn fill_fast(f: impl Fn(f32) -> (f32, f32), x: &[f32], y: &mut [f32], dy: Option<&mut [f32]>) {
+fn eval_fast(
+    f: impl Fn(f32) -> f32,
+    slope: impl Fn(f32) -> f32,
+    x: &[f32],
+    grad: bool,
+) -> (Vec<f32>, Vec<f32>) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         #[target_feature(enable = "avx2")]
-        fn fill_avx2(
-            f: impl Fn(f32) -> (f32, f32),
+        fn eval_avx2(
+            f: impl Fn(f32) -> f32,
+            slope: impl Fn(f32) -> f32,
             x: &[f32],
-            y: &mut [f32],
-            dy: Option<&mut [f32]>,
-        ) {
-            fill(f, x, y, dy)
+            grad: bool,
+        ) -> (Vec<f32>, Vec<f32>) {
+            eval(f, slope, x, grad)
         }
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { fill_avx2(f, x, y, dy) };
+        return unsafe { eval_avx2(f, slope, x, grad) };
     }
-    fill(f, x, y, dy)
+    eval(f, slope, x, grad)
 }
 
-fn apply<const D: usize>(x: Tensor<D>, f: impl Fn(f32) -> (f32, f32)) -> Tensor<D> {
+fn apply<const D: usize>(
+    x: Tensor<D>,
+    f: impl Fn(f32) -> f32,
+    slope: impl Fn(f32) -> f32,
+) -> Tensor<D> {
     let grad = x.is_autodiff();
     let data = x.clone().detach().into_data().convert::<f32>();
     let shape = data.shape().clone();
     let xs = data.as_slice::<f32>().expect("f32 data");
-    let mut y = vec![0.0; xs.len()];
-    let mut dy = vec![0.0; if grad { xs.len() } else { 0 }];
-    fill_fast(f, xs, &mut y, grad.then_some(dy.as_mut_slice()));
+    let (y, dy) = eval_fast(f, slope, xs, grad);
     let device = x.device();
     let tensor = |v: Vec<f32>| Tensor::from_data(TensorData::new(v, shape.clone()), &device);
     if grad {
@@ -100,11 +129,11 @@ fn apply<const D: usize>(x: Tensor<D>, f: impl Fn(f32) -> (f32, f32)) -> Tensor<
 }
 
 pub fn tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    apply(x, tanh_grad)
+    apply(x, tanh_scalar, tanh_slope)
 }
 
 pub fn sigmoid<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    apply(x, sigmoid_grad)
+    apply(x, sigmoid_scalar, sigmoid_slope)
 }
 
 #[cfg(test)]
