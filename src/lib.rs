@@ -7,6 +7,7 @@
 pub mod adam;
 pub mod bench;
 pub mod checkpoint;
+pub mod compare;
 pub mod config;
 pub mod curriculum;
 pub mod env_factory;

@@ -124,6 +124,22 @@ enum Command {
         #[arg(long)]
         sample: bool,
     },
+    /// Compare two groups of evaluations over seeds (one `eval --json` output per seed): per
+    /// metric, each group's mean and 95% confidence half-width, and Welch's t-test.
+    Compare {
+        /// Group A's files.
+        #[arg(long, num_args = 1.., required = true, value_name = "EVAL_JSON")]
+        a: Vec<PathBuf>,
+        /// Group B's files.
+        #[arg(long, num_args = 1.., required = true, value_name = "EVAL_JSON")]
+        b: Vec<PathBuf>,
+        /// Comma-separated keys of the evaluation (top level, or under `metrics`).
+        #[arg(long, value_delimiter = ',', default_value = "sr,spl,cr")]
+        metrics: Vec<String>,
+        /// Print one JSON array on stdout.
+        #[arg(long)]
+        json: bool,
+    },
     /// Navigation: replay one greedy episode of a run as a trace (JSONL) and a top-down PNG
     /// with the path, graph nodes, sub-goals and predicted risk.
     Replay {
@@ -351,6 +367,20 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 for (k, v) in &report.metrics {
                     println!("  {k}: {v:.3}");
                 }
+            }
+            Ok(())
+        }
+        Command::Compare {
+            a,
+            b,
+            metrics,
+            json,
+        } => {
+            let rows = hwmrl::compare::compare(&a, &b, &metrics).map_err(|e| fail(2, e))?;
+            if json {
+                println!("{}", serde_json::to_string(&rows).expect("rows serialise"));
+            } else {
+                print!("{}", hwmrl::compare::table(&rows));
             }
             Ok(())
         }
