@@ -3,10 +3,10 @@
 
     scripts/train_speed.py runs/hwm_s1 [runs/ppo_s1 ...] [--skip N]
 
-For each stage: the number of updates, the median rollout and update wall time, and the median
-env-steps/s of an update, steps / (time/rollout_s + time/update_s); then the whole run's
-steps/s over the summed update times. `--skip N` leaves out the first N updates (e.g. those
-before a resume).
+First the env-steps/s over all counted updates (their steps over their summed rollout and
+update wall time), then per stage: the number of updates, the median rollout and update wall
+time, and the median env-steps/s of an update, steps / (time/rollout_s + time/update_s).
+`--skip N` leaves out the first N updates (e.g. those before a resume).
 """
 
 import argparse
@@ -28,7 +28,8 @@ def main() -> None:
         for r, n in list(zip(rows, steps))[args.skip :]:
             roll, upd = r["time/rollout_s"], r["time/update_s"]
             total_s += roll + upd
-            by_stage.setdefault(int(r["curriculum/stage"]), []).append((roll, upd, n / (roll + upd)))
+            stage = by_stage.setdefault(int(r["curriculum/stage"]), [])
+            stage.append((roll, upd, n / (roll + upd)))
         parts = []
         for stage, xs in sorted(by_stage.items()):
             med = [statistics.median(x[i] for x in xs) for i in range(3)]
@@ -36,7 +37,7 @@ def main() -> None:
                 f"stage {stage}: {len(xs)} updates, rollout {med[0]:.3f} s, update {med[1]:.3f} s, "
                 f"{med[2]:.0f} env-steps/s"
             )
-        n_updates, n_steps = len(rows) - args.skip, sum(steps[args.skip :])
+        n_updates, n_steps = len(steps[args.skip :]), sum(steps[args.skip :])
         print(f"{run}: {n_updates} updates, {n_steps / total_s:.0f} env-steps/s over them")
         for p in parts:
             print("  " + p)

@@ -2,9 +2,9 @@
 //!
 //! The flex backend evaluates `tanh` with scalar libm calls, which made up 60% of a CartPole
 //! PPO run. Here vectorised passes over the raw buffer compute the value y (a rational
-//! approximation: Eigen's `generic_fast_tanh_float`, max error a few ulp), the derivative
-//! y' from y, and c = y − x·y'; the output is `x·y' + c`, which equals y in value and has y' as its
-//! gradient, at the cost of two autodiff ops.
+//! approximation: Eigen's `generic_fast_tanh_float`, max error a few ulp), the derivative y'
+//! from y, and c = y − x·y'; the output is `x·y' + c`, which equals y in value and has y' as
+//! its gradient, at the cost of two autodiff ops.
 
 use burn::prelude::*;
 
