@@ -26,8 +26,16 @@ fn print_bench_reports() {
         };
         let r = bench_env(&cfg, threads, secs).unwrap();
         println!(
-            "{} {} {}px threads={} envs={}: render {:.0} frames/s, step {:.0} steps/s",
-            r.family, r.preset, r.resolution, r.threads, r.num_envs, r.frames_per_s, r.steps_per_s
+            "{} {} {}px threads={} envs={}: render {:.0} frames/s, reset {:.0} resets/s, \
+             step {:.0} steps/s",
+            r.family,
+            r.preset,
+            r.resolution,
+            r.threads,
+            r.num_envs,
+            r.frames_per_s,
+            r.resets_per_s,
+            r.steps_per_s
         );
     }
 }

@@ -24,8 +24,12 @@ pub struct BenchReport {
     pub frames_per_s: f64,
     /// Env steps per second (physics, obstacles, render, labels) through the VecEnv.
     pub steps_per_s: f64,
+    /// Episode resets (start, goal, pedestrians and their routes) per second, one core. A
+    /// policy that ends episodes early spends much of its rollout here.
+    pub resets_per_s: f64,
     pub frames_per_s_windows: Vec<f64>,
     pub steps_per_s_windows: Vec<f64>,
+    pub resets_per_s_windows: Vec<f64>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -98,7 +102,8 @@ impl FrameBuffers {
     }
 }
 
-/// Measure render and step throughput for `seconds` in total (30 % render, 70 % steps).
+/// Measure render, reset and step throughput for `seconds` in total (20 % render, 20 % resets,
+/// 60 % steps).
 pub fn bench_env(cfg: &NavConfig, threads: usize, seconds: f64) -> Result<BenchReport, NavError> {
     let threads = threads.max(1);
     let n = cfg.resolution;
@@ -106,10 +111,20 @@ pub fn bench_env(cfg: &NavConfig, threads: usize, seconds: f64) -> Result<BenchR
     let mut obs = ObsBatch::zeros(env.observation_space(), 1);
     env.try_reset(Some(1), &mut obs.row_mut(0))?;
     let mut frame = FrameBuffers::new(n);
-    let frames = windows(seconds * 0.3, 0.1, || {
+    let frames = windows(seconds * 0.2, 0.1, || {
         frame.render_next(&mut env);
         1
     });
+    let mut reset_err = None;
+    let resets = windows(seconds * 0.2, 0.25, || {
+        if let Err(e) = env.try_reset(None, &mut obs.row_mut(0)) {
+            reset_err = Some(e);
+        }
+        1
+    });
+    if let Some(e) = reset_err {
+        return Err(e);
+    }
 
     let num_envs = (2 * threads).max(8);
     let envs = (0..num_envs)
@@ -118,7 +133,7 @@ pub fn bench_env(cfg: &NavConfig, threads: usize, seconds: f64) -> Result<BenchR
     let mut venv = VecEnv::new(envs, threads);
     venv.reset(7);
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let steps = windows(seconds * 0.7, 0.25, || {
+    let steps = windows(seconds * 0.6, 0.25, || {
         let a = Actions::Discrete((0..num_envs).map(|_| random_action(&mut rng)).collect());
         venv.step(&a);
         num_envs
@@ -131,8 +146,10 @@ pub fn bench_env(cfg: &NavConfig, threads: usize, seconds: f64) -> Result<BenchR
         num_envs,
         frames_per_s: median(frames.clone()),
         steps_per_s: median(steps.clone()),
+        resets_per_s: median(resets.clone()),
         frames_per_s_windows: frames,
         steps_per_s_windows: steps,
+        resets_per_s_windows: resets,
     })
 }
 
