@@ -97,7 +97,7 @@ impl Rollout {
         }
     }
 
-    /// Advantages and returns of every head.
+    /// Advantages and returns of every head, over the steps where it acted.
     pub fn compute_advantages(
         &mut self,
         last_values: &[Vec<f32>],
@@ -110,6 +110,7 @@ impl Rollout {
             (data.advantages, data.returns) = gae(
                 &data.rewards,
                 &data.values,
+                &data.acted,
                 &starts,
                 last,
                 last_dones,

@@ -34,6 +34,7 @@ fn matches_sb3_on_every_case() {
         let (adv, ret) = gae(
             &rewards,
             &values,
+            &vec![true; rewards.len()],
             &starts,
             &last_values,
             &last_dones,

@@ -8,6 +8,7 @@ use hwmrl_agents::hwm::{read_jsonl, write_jsonl, HwmAgent, HwmConfig};
 use hwmrl_agents::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use hwmrl_agents::tensor::to_vec;
 use hwmrl_agents::{ActMode, Agent, AgentConfig, Evaluation, Memory, Spaces};
+use rand::SeedableRng;
 
 const SIDE: usize = 32;
 
@@ -134,6 +135,43 @@ fn evaluate_reproduces_act_log_probs_across_resets() {
         &to_vec(eval.heads[0].log_prob.clone()),
         "ppo_e2e",
     );
+}
+
+/// The high level runs where it decides: there `act`'s value is the one `values` (which runs
+/// it on every row, for bootstraps) gives; elsewhere `act` stores none.
+#[test]
+fn the_high_level_runs_on_deciding_rows_and_values_on_all() {
+    let device = Device::flex();
+    let (a, spaces) = agent(&small(), &device);
+    let envs = 4;
+    let mut memory = a.new_memory(envs);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let (mut decided, mut skipped) = (0, 0);
+    for t in 0..8 {
+        let (obs, _) = synthetic::step(&spaces, envs, t);
+        let starts = vec![t == 0; envs];
+        if t > 0 {
+            let all: Vec<usize> = (0..envs).collect();
+            let bootstrap = a.values(&obs, &all, &memory);
+            let mut m = memory.clone();
+            let act = a.act(&obs, &starts, &mut m, ActMode::Greedy);
+            let high = &act.heads[0];
+            for e in 0..envs {
+                if high.acted[e] {
+                    decided += 1;
+                    let (x, y) = (high.value[e], bootstrap[0][e]);
+                    assert!((x - y).abs() < 1e-4, "step {t} env {e}: {x} vs {y}");
+                } else {
+                    skipped += 1;
+                    assert_eq!(high.value[e], 0.0);
+                    assert_eq!(high.log_prob[e], 0.0);
+                    assert!(bootstrap[0][e] != 0.0, "values runs every row");
+                }
+            }
+        }
+        a.act(&obs, &starts, &mut memory, ActMode::Sample(&mut rng));
+    }
+    assert!(decided > 0 && skipped > 0, "{decided} decided, {skipped} skipped");
 }
 
 #[test]

@@ -312,6 +312,318 @@ impl HwmAgent {
             direction: int_tensor(&dir, device).reshape([rows, n]),
         }
     }
+
+    /// One step of both levels; `every_row` runs the high level on every row (for values).
+    fn act_rows(
+        &self,
+        obs: &ObsBatch,
+        starts: &[bool],
+        memory: &mut HwmMemory,
+        mode: ActMode,
+        every_row: bool,
+    ) -> Act {
+        let device = device_of(self);
+        let (rows, dz, ds, n) = (obs.batch, self.dz(), self.d_step(), self.cfg.max_nodes);
+        for (env, _) in starts.iter().enumerate().filter(|(_, &s)| s) {
+            memory.reset(env);
+        }
+        let mut rng = match mode {
+            ActMode::Sample(rng) => Some(rng),
+            ActMode::Greedy => None,
+        };
+        let fields = self.encoder.fields().clone();
+        let mut extras = ObsBatch::zeros(&self.extras_space(), rows);
+        let h0: Vec<f32> = memory.envs.iter().flat_map(|s| s.hidden.clone()).collect();
+        let window: Vec<f32> = memory.envs.iter().flat_map(|s| s.window.clone()).collect();
+        self.put(&mut extras, "h0", h0.clone());
+        self.put(&mut extras, "window", window.clone());
+
+        let visual = self.encoder.visual(obs, &device);
+        let x = self.encoder.step_input(visual.clone(), obs, &device);
+        let h = self.encoder.cell.forward(x, tensor2(h0, rows, dz, &device));
+        let z = to_vec(h.clone());
+        self.put(&mut extras, "z", z.clone());
+        let prev_action = field_tensor(obs, fields.prev_action, 1.0, &device);
+        let prev_v = to_vec(prev_action.clone());
+        let local = self.local.as_ref().map(|lm| {
+            self.predict_local(
+                lm,
+                tensor2(window, rows, self.cfg.history * ds, &device),
+                h.clone(),
+                prev_action,
+            )
+        });
+        let risk_dirs = local.as_ref().map(|p| to_vec(sigmoid(p.risk.clone())));
+        let feas_dirs = local
+            .as_ref()
+            .map(|p| to_vec(sigmoid(p.feasibility.clone())));
+        let latents = local.as_ref().map(|p| to_vec(p.latents.clone()));
+        let k_dz = self.cfg.horizon * dz;
+        for (e, st) in memory.envs.iter_mut().enumerate() {
+            let ze = &z[e * dz..(e + 1) * dz];
+            st.hidden = ze.to_vec();
+            if let Some(lat) = &latents {
+                if let Some(pred) = &st.predicted {
+                    let err = pred
+                        .iter()
+                        .zip(ze)
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum::<f32>()
+                        / dz as f32;
+                    st.weights.update(err, &self.cfg);
+                }
+                st.predicted = Some(lat[e * k_dz..e * k_dz + dz].to_vec());
+            }
+            st.window.drain(..ds);
+            st.window.extend_from_slice(ze);
+            st.window.extend_from_slice(
+                &prev_v[e * self.layout.d_action..(e + 1) * self.layout.d_action],
+            );
+        }
+        let alpha: Vec<f32> = memory.envs.iter().map(|s| s.weights.alpha).collect();
+        let beta: Vec<f32> = memory.envs.iter().map(|s| s.weights.beta).collect();
+        self.put(&mut extras, "alpha", alpha.clone());
+        self.put(&mut extras, "beta", beta.clone());
+
+        let pose = f32s(obs, fields.pose);
+        let goal = f32s(obs, fields.goal);
+        let dg = self.layout.d_goal;
+        let alert = self.layout.alert.map(|i| f32s(obs, i));
+        let dir_at = |v: &Option<Vec<f32>>, e: usize, d: usize| {
+            v.as_ref().map_or(0.0, |v| v[e * NUM_DIRECTIONS + d])
+        };
+
+        let mut heads = Vec::new();
+        // The trace is built only for evaluation (`Memory::set_tracing`), not while training.
+        let tracing = memory.tracing;
+        let mut trace: Vec<TraceStep> = Vec::new();
+        let mut subgoals: Vec<Subgoal> = Vec::with_capacity(rows);
+        if let (Some(global), Some(_)) = (&self.global, &self.high) {
+            let c = self.cfg.num_categories;
+            let conf = to_vec(global.confidence(global.semantic_logits(visual)));
+            let at = |e: usize| ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
+            let mut need = Vec::with_capacity(rows);
+            for (e, st) in memory.envs.iter_mut().enumerate() {
+                let (pos, heading) = at(e);
+                let (gd, gb) = (goal[e * dg], goal[e * dg + 2].atan2(goal[e * dg + 1]));
+                let g = [
+                    pos[0] + gd * (heading + gb).cos(),
+                    pos[1] + gd * (heading + gb).sin(),
+                ];
+                let graph = st.graph.as_mut().expect("global model keeps a graph");
+                graph.update(&Sighting {
+                    pos,
+                    heading,
+                    goal: g,
+                    embedding: &z[e * dz..(e + 1) * dz],
+                    semantic: &conf[e * c..(e + 1) * c],
+                    risk: dir_at(&risk_dirs, e, 0),
+                    feasibility: feas_dirs
+                        .as_ref()
+                        .map(|f| &f[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS]),
+                    key: alert.as_ref().is_some_and(|a| a[e] > 0.5),
+                });
+                let (d, b) = graph.relative(st.subgoal.min(graph.nodes.len() - 1), pos, heading);
+                need.push(needs_decision(
+                    &self.cfg,
+                    st.since_high,
+                    graph.is_candidate(st.subgoal),
+                    d,
+                    feas_dirs
+                        .as_ref()
+                        .map(|_| dir_at(&feas_dirs, e, directions::nearest(b))),
+                ));
+            }
+            // The graph, GAT and Q_h run only where the high level decides (its advantages are
+            // semi-Markov, `hwmrl::gae`), and on every row for a bootstrap value or a trace.
+            let high_rows: Vec<usize> = (0..rows)
+                .filter(|&e| every_row || tracing || need[e])
+                .collect();
+            let mut row_of = vec![None; rows];
+            for (k, &e) in high_rows.iter().enumerate() {
+                row_of[e] = Some(k);
+            }
+            let padded: Vec<_> = high_rows
+                .iter()
+                .map(|&e| {
+                    let (pos, heading) = at(e);
+                    let graph = memory.envs[e].graph.as_ref().expect("graph");
+                    graph.padded(pos, heading, dz, c)
+                })
+                .collect();
+            // Stored per row for the update, which reads the rows that decided.
+            let mut spread = |name: &str, f: fn(&super::graph::Padded) -> &Vec<f32>| {
+                let len = self.extras_space().fields[self.extra(name)].len();
+                let mut out = vec![0.0; rows * len];
+                for (p, &e) in padded.iter().zip(&high_rows) {
+                    out[e * len..(e + 1) * len].copy_from_slice(f(p));
+                }
+                self.put(&mut extras, name, out);
+            };
+            spread("nodes", |p| &p.features);
+            spread("adj", |p| &p.adjacency);
+            spread("node_mask", |p| &p.node_mask);
+            spread("cand_mask", |p| &p.candidate_mask);
+            spread("node_dir", |p| &p.direction);
+            let out = (!high_rows.is_empty()).then(|| {
+                let idx = int_tensor(&high_rows, &device);
+                let pick = |x: Tensor<2>| x.select(0, idx.clone());
+                let of = |v: &[f32]| high_rows.iter().map(|&e| v[e]).collect::<Vec<f32>>();
+                let g = self.graph_batch(&extras.select_rows(&high_rows), high_rows.len(), &device);
+                self.high_forward(
+                    pick(h.clone()),
+                    pick(field_tensor(obs, fields.goal, 1.0, &device)),
+                    g,
+                    local.as_ref().map(|p| p.rows(idx.clone())).as_ref(),
+                    crate::tensor::float_tensor(of(&alpha), &device),
+                    crate::tensor::float_tensor(of(&beta), &device),
+                )
+                .expect("global model and high head")
+            });
+            let logits = out
+                .as_ref()
+                .map_or(Vec::new(), |o| to_vec(o.logits.clone()));
+            let row = |k: usize| &logits[k * n..(k + 1) * n];
+            // Sampled for the deciding rows alone, so a trace does not change the draws.
+            let deciding: Vec<f32> = (0..rows)
+                .filter(|&e| need[e])
+                .flat_map(|e| row(row_of[e].expect("a deciding row runs the high level")))
+                .copied()
+                .collect();
+            let mut picks = choose(&deciding, n, reborrow(&mut rng)).0.into_iter();
+            let q_h = out.as_ref().map(|o| to_vec(o.q_h.clone()));
+            let node_risk = out.as_ref().and_then(|o| o.risk.clone().map(to_vec));
+            let node_feas = out.as_ref().and_then(|o| o.feasibility.clone().map(to_vec));
+            let values = out.map_or(Vec::new(), |o| to_vec(o.value));
+            let mut act = HeadAct::default();
+            for (e, st) in memory.envs.iter_mut().enumerate() {
+                let graph = st.graph.as_ref().expect("global model keeps a graph");
+                let (pos, heading) = at(e);
+                let old = st.subgoal;
+                let mut log_prob = 0.0;
+                if need[e] {
+                    let l = row(row_of[e].expect("deciding row"));
+                    let pick = picks.next().expect("one pick per deciding row");
+                    // Sampling's last-bucket fallback could land on a padded node; the goal
+                    // node is always a candidate.
+                    st.subgoal = if graph.is_candidate(pick) {
+                        pick
+                    } else {
+                        GOAL_NODE
+                    };
+                    st.since_high = 0;
+                    let max = l.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+                    let log_z = max + l.iter().map(|&x| (x - max).exp()).sum::<f32>().ln();
+                    log_prob = l[st.subgoal] - log_z;
+                }
+                st.since_high += 1;
+                let (dist, bearing) = graph.relative(st.subgoal, pos, heading);
+                act.action.push(st.subgoal);
+                act.log_prob.push(log_prob);
+                act.acted.push(need[e]);
+                act.value.push(row_of[e].map_or(0.0, |k| values[k]));
+                subgoals.push(Subgoal {
+                    node: st.subgoal,
+                    dist,
+                    bearing,
+                    decided: need[e],
+                    switched: need[e] && old != st.subgoal,
+                });
+                let Some(k) = row_of[e].filter(|_| tracing) else {
+                    continue;
+                };
+                let slice = |v: &Option<Vec<f32>>| {
+                    v.as_ref()
+                        .map_or(Vec::new(), |v| v[k * n..(k + 1) * n].to_vec())
+                };
+                trace.push(TraceStep {
+                    nodes: graph.nodes.iter().map(|node| node.pos).collect(),
+                    node_kinds: graph.nodes.iter().map(|node| node.kind).collect(),
+                    q_h: slice(&q_h),
+                    risk: slice(&node_risk),
+                    feasibility: slice(&node_feas),
+                    score: row(k).to_vec(),
+                    ..TraceStep::default()
+                });
+            }
+            heads.push(act);
+        } else {
+            for e in 0..rows {
+                let (d, c, s) = (goal[e * dg], goal[e * dg + 1], goal[e * dg + 2]);
+                subgoals.push(Subgoal {
+                    node: GOAL_NODE,
+                    dist: d,
+                    bearing: s.atan2(c),
+                    decided: false,
+                    switched: false,
+                });
+                if tracing {
+                    trace.push(TraceStep::default());
+                }
+            }
+        }
+
+        let sub: Vec<f32> = subgoals
+            .iter()
+            .flat_map(|s| [s.dist, s.bearing.cos(), s.bearing.sin()])
+            .collect();
+        let sub_dir: Vec<f32> = subgoals
+            .iter()
+            .map(|s| directions::nearest(s.bearing) as f32)
+            .collect();
+        extras.fields[self.extra("subgoal")] = Buffer::F32(sub.clone());
+        extras.fields[self.extra("sub_dir")] = Buffer::F32(sub_dir.clone());
+        let low_in = self.low_input(h, tensor2(sub, rows, 3, &device), local.as_ref());
+        let (logits, value) = self.low.forward(low_in);
+        let (action, log_prob) =
+            choose(&to_vec(logits), self.layout.num_actions, reborrow(&mut rng));
+        heads.push(HeadAct {
+            acted: vec![true; rows],
+            action: action.clone(),
+            log_prob,
+            value: to_vec(value),
+        });
+
+        let at_sub = |v: &Option<Vec<f32>>| -> Vec<f32> {
+            (0..rows)
+                .map(|e| dir_at(v, e, sub_dir[e] as usize))
+                .collect()
+        };
+        let (risk_pred, feas_pred) = (at_sub(&risk_dirs), at_sub(&feas_dirs));
+        for (e, t) in trace.iter_mut().enumerate() {
+            let s = &subgoals[e];
+            t.env = e;
+            t.pose = [pose[e * 3], pose[e * 3 + 1], pose[e * 3 + 2]];
+            t.subgoal = s.node;
+            t.subgoal_dist = s.dist;
+            t.subgoal_bearing = s.bearing;
+            t.decided = s.decided;
+            t.switched = s.switched;
+            t.alpha = alpha[e];
+            t.beta = beta[e];
+            let dirs = |v: &Option<Vec<f32>>| {
+                v.as_ref().map_or(Vec::new(), |v| {
+                    v[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS].to_vec()
+                })
+            };
+            t.risk_dirs = dirs(&risk_dirs);
+            t.feasibility_dirs = dirs(&feas_dirs);
+        }
+        memory.trace = trace;
+        let switch: Vec<f32> = subgoals.iter().map(|s| (s.switched as u8) as f32).collect();
+        Act {
+            env_actions: Actions::Discrete(action),
+            heads,
+            extras,
+            diagnostics: vec![
+                ("alpha".into(), alpha),
+                ("beta".into(), beta),
+                ("risk_pred".into(), risk_pred),
+                ("feasibility_pred".into(), feas_pred),
+                ("subgoal_switch".into(), switch),
+            ],
+        }
+    }
 }
 
 /// Where the sub-goal lies for one env at one step.
@@ -394,277 +706,19 @@ impl Agent for HwmAgent {
     }
 
     fn act(&self, obs: &ObsBatch, starts: &[bool], memory: &mut HwmMemory, mode: ActMode) -> Act {
-        let device = device_of(self);
-        let (rows, dz, ds, n) = (obs.batch, self.dz(), self.d_step(), self.cfg.max_nodes);
-        for (env, _) in starts.iter().enumerate().filter(|(_, &s)| s) {
-            memory.reset(env);
-        }
-        let mut rng = match mode {
-            ActMode::Sample(rng) => Some(rng),
-            ActMode::Greedy => None,
-        };
-        let fields = self.encoder.fields().clone();
-        let mut extras = ObsBatch::zeros(&self.extras_space(), rows);
-        let h0: Vec<f32> = memory.envs.iter().flat_map(|s| s.hidden.clone()).collect();
-        let window: Vec<f32> = memory.envs.iter().flat_map(|s| s.window.clone()).collect();
-        self.put(&mut extras, "h0", h0.clone());
-        self.put(&mut extras, "window", window.clone());
-
-        let visual = self.encoder.visual(obs, &device);
-        let x = self.encoder.step_input(visual.clone(), obs, &device);
-        let h = self.encoder.cell.forward(x, tensor2(h0, rows, dz, &device));
-        let z = to_vec(h.clone());
-        self.put(&mut extras, "z", z.clone());
-        let prev_action = field_tensor(obs, fields.prev_action, 1.0, &device);
-        let prev_v = to_vec(prev_action.clone());
-        let local = self.local.as_ref().map(|lm| {
-            self.predict_local(
-                lm,
-                tensor2(window, rows, self.cfg.history * ds, &device),
-                h.clone(),
-                prev_action,
-            )
-        });
-        let risk_dirs = local.as_ref().map(|p| to_vec(sigmoid(p.risk.clone())));
-        let feas_dirs = local
-            .as_ref()
-            .map(|p| to_vec(sigmoid(p.feasibility.clone())));
-        let latents = local.as_ref().map(|p| to_vec(p.latents.clone()));
-        let k_dz = self.cfg.horizon * dz;
-        for (e, st) in memory.envs.iter_mut().enumerate() {
-            let ze = &z[e * dz..(e + 1) * dz];
-            st.hidden = ze.to_vec();
-            if let Some(lat) = &latents {
-                if let Some(pred) = &st.predicted {
-                    let err = pred
-                        .iter()
-                        .zip(ze)
-                        .map(|(a, b)| (a - b).powi(2))
-                        .sum::<f32>()
-                        / dz as f32;
-                    st.weights.update(err, &self.cfg);
-                }
-                st.predicted = Some(lat[e * k_dz..e * k_dz + dz].to_vec());
-            }
-            st.window.drain(..ds);
-            st.window.extend_from_slice(ze);
-            st.window.extend_from_slice(
-                &prev_v[e * self.layout.d_action..(e + 1) * self.layout.d_action],
-            );
-        }
-        let alpha: Vec<f32> = memory.envs.iter().map(|s| s.weights.alpha).collect();
-        let beta: Vec<f32> = memory.envs.iter().map(|s| s.weights.beta).collect();
-        self.put(&mut extras, "alpha", alpha.clone());
-        self.put(&mut extras, "beta", beta.clone());
-
-        let pose = f32s(obs, fields.pose);
-        let goal = f32s(obs, fields.goal);
-        let dg = self.layout.d_goal;
-        let alert = self.layout.alert.map(|i| f32s(obs, i));
-        let dir_at = |v: &Option<Vec<f32>>, e: usize, d: usize| {
-            v.as_ref().map_or(0.0, |v| v[e * NUM_DIRECTIONS + d])
-        };
-
-        let mut heads = Vec::new();
-        // The trace is built only for evaluation (`Memory::set_tracing`), not while training.
-        let tracing = memory.tracing;
-        let mut trace: Vec<TraceStep> = Vec::new();
-        let mut subgoals: Vec<Subgoal> = Vec::with_capacity(rows);
-        if let (Some(global), Some(_)) = (&self.global, &self.high) {
-            let c = self.cfg.num_categories;
-            let conf = to_vec(global.confidence(global.semantic_logits(visual)));
-            let mut padded = Vec::with_capacity(rows);
-            for (e, st) in memory.envs.iter_mut().enumerate() {
-                let (pos, heading) = ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
-                let (gd, gb) = (goal[e * dg], goal[e * dg + 2].atan2(goal[e * dg + 1]));
-                let g = [
-                    pos[0] + gd * (heading + gb).cos(),
-                    pos[1] + gd * (heading + gb).sin(),
-                ];
-                let graph = st.graph.as_mut().expect("global model keeps a graph");
-                graph.update(&Sighting {
-                    pos,
-                    heading,
-                    goal: g,
-                    embedding: &z[e * dz..(e + 1) * dz],
-                    semantic: &conf[e * c..(e + 1) * c],
-                    risk: dir_at(&risk_dirs, e, 0),
-                    feasibility: feas_dirs
-                        .as_ref()
-                        .map(|f| &f[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS]),
-                    key: alert.as_ref().is_some_and(|a| a[e] > 0.5),
-                });
-                padded.push(graph.padded(pos, heading, dz, c));
-            }
-            let cat = |f: fn(&super::graph::Padded) -> &Vec<f32>| {
-                padded
-                    .iter()
-                    .map(|p| f(p).as_slice())
-                    .collect::<Vec<_>>()
-                    .concat()
-            };
-            self.put(&mut extras, "nodes", cat(|p| &p.features));
-            self.put(&mut extras, "adj", cat(|p| &p.adjacency));
-            self.put(&mut extras, "node_mask", cat(|p| &p.node_mask));
-            self.put(&mut extras, "cand_mask", cat(|p| &p.candidate_mask));
-            self.put(&mut extras, "node_dir", cat(|p| &p.direction));
-            let g = self.graph_batch(&extras, rows, &device);
-            let out = self
-                .high_forward(
-                    h.clone(),
-                    field_tensor(obs, fields.goal, 1.0, &device),
-                    g,
-                    local.as_ref(),
-                    crate::tensor::float_tensor(alpha.clone(), &device),
-                    crate::tensor::float_tensor(beta.clone(), &device),
-                )
-                .expect("global model and high head");
-            let logits = to_vec(out.logits.clone());
-            let (pick, _) = choose(&logits, n, reborrow(&mut rng));
-            let q_h = to_vec(out.q_h);
-            let node_risk = out.risk.map(to_vec);
-            let node_feas = out.feasibility.map(to_vec);
-            let mut act = HeadAct::default();
-            for (e, st) in memory.envs.iter_mut().enumerate() {
-                let graph = st.graph.as_ref().expect("global model keeps a graph");
-                let (pos, heading) = ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
-                let (d, b) = graph.relative(st.subgoal.min(graph.nodes.len() - 1), pos, heading);
-                let need = needs_decision(
-                    &self.cfg,
-                    st.since_high,
-                    graph.is_candidate(st.subgoal),
-                    d,
-                    feas_dirs
-                        .as_ref()
-                        .map(|_| dir_at(&feas_dirs, e, directions::nearest(b))),
-                );
-                let old = st.subgoal;
-                if need {
-                    // Sampling's last-bucket fallback could land on a padded node; the goal
-                    // node is always a candidate.
-                    st.subgoal = if graph.is_candidate(pick[e]) {
-                        pick[e]
-                    } else {
-                        GOAL_NODE
-                    };
-                    st.since_high = 0;
-                }
-                st.since_high += 1;
-                let row = &logits[e * n..(e + 1) * n];
-                let max = row.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
-                let log_z = max + row.iter().map(|&l| (l - max).exp()).sum::<f32>().ln();
-                let (dist, bearing) = graph.relative(st.subgoal, pos, heading);
-                act.action.push(st.subgoal);
-                act.log_prob.push(row[st.subgoal] - log_z);
-                act.acted.push(need);
-                subgoals.push(Subgoal {
-                    node: st.subgoal,
-                    dist,
-                    bearing,
-                    decided: need,
-                    switched: need && old != st.subgoal,
-                });
-                let slice = |v: &Option<Vec<f32>>| {
-                    v.as_ref()
-                        .map_or(Vec::new(), |v| v[e * n..(e + 1) * n].to_vec())
-                };
-                if !tracing {
-                    continue;
-                }
-                trace.push(TraceStep {
-                    nodes: graph.nodes.iter().map(|node| node.pos).collect(),
-                    node_kinds: graph.nodes.iter().map(|node| node.kind).collect(),
-                    q_h: q_h[e * n..(e + 1) * n].to_vec(),
-                    risk: slice(&node_risk),
-                    feasibility: slice(&node_feas),
-                    score: row.to_vec(),
-                    ..TraceStep::default()
-                });
-            }
-            act.value = to_vec(out.value);
-            heads.push(act);
-        } else {
-            for e in 0..rows {
-                let (d, c, s) = (goal[e * dg], goal[e * dg + 1], goal[e * dg + 2]);
-                subgoals.push(Subgoal {
-                    node: GOAL_NODE,
-                    dist: d,
-                    bearing: s.atan2(c),
-                    decided: false,
-                    switched: false,
-                });
-                if tracing {
-                    trace.push(TraceStep::default());
-                }
-            }
-        }
-
-        let sub: Vec<f32> = subgoals
-            .iter()
-            .flat_map(|s| [s.dist, s.bearing.cos(), s.bearing.sin()])
-            .collect();
-        let sub_dir: Vec<f32> = subgoals
-            .iter()
-            .map(|s| directions::nearest(s.bearing) as f32)
-            .collect();
-        extras.fields[self.extra("subgoal")] = Buffer::F32(sub.clone());
-        extras.fields[self.extra("sub_dir")] = Buffer::F32(sub_dir.clone());
-        let low_in = self.low_input(h, tensor2(sub, rows, 3, &device), local.as_ref());
-        let (logits, value) = self.low.forward(low_in);
-        let (action, log_prob) =
-            choose(&to_vec(logits), self.layout.num_actions, reborrow(&mut rng));
-        heads.push(HeadAct {
-            acted: vec![true; rows],
-            action: action.clone(),
-            log_prob,
-            value: to_vec(value),
-        });
-
-        let at_sub = |v: &Option<Vec<f32>>| -> Vec<f32> {
-            (0..rows)
-                .map(|e| dir_at(v, e, sub_dir[e] as usize))
-                .collect()
-        };
-        let (risk_pred, feas_pred) = (at_sub(&risk_dirs), at_sub(&feas_dirs));
-        for (e, t) in trace.iter_mut().enumerate() {
-            let s = &subgoals[e];
-            t.env = e;
-            t.pose = [pose[e * 3], pose[e * 3 + 1], pose[e * 3 + 2]];
-            t.subgoal = s.node;
-            t.subgoal_dist = s.dist;
-            t.subgoal_bearing = s.bearing;
-            t.decided = s.decided;
-            t.switched = s.switched;
-            t.alpha = alpha[e];
-            t.beta = beta[e];
-            let dirs = |v: &Option<Vec<f32>>| {
-                v.as_ref().map_or(Vec::new(), |v| {
-                    v[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS].to_vec()
-                })
-            };
-            t.risk_dirs = dirs(&risk_dirs);
-            t.feasibility_dirs = dirs(&feas_dirs);
-        }
-        memory.trace = trace;
-        let switch: Vec<f32> = subgoals.iter().map(|s| (s.switched as u8) as f32).collect();
-        Act {
-            env_actions: Actions::Discrete(action),
-            heads,
-            extras,
-            diagnostics: vec![
-                ("alpha".into(), alpha),
-                ("beta".into(), beta),
-                ("risk_pred".into(), risk_pred),
-                ("feasibility_pred".into(), feas_pred),
-                ("subgoal_switch".into(), switch),
-            ],
-        }
+        self.act_rows(obs, starts, memory, mode, false)
     }
 
     fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &HwmMemory) -> Vec<Vec<f32>> {
         let mut m = memory.select(envs);
         let starts = vec![false; envs.len()];
-        let act = self.act(&obs.select_rows(envs), &starts, &mut m, ActMode::Greedy);
+        let act = self.act_rows(
+            &obs.select_rows(envs),
+            &starts,
+            &mut m,
+            ActMode::Greedy,
+            true,
+        );
         act.heads.into_iter().map(|h| h.value).collect()
     }
 
