@@ -171,7 +171,10 @@ fn the_high_level_runs_on_deciding_rows_and_values_on_all() {
         }
         a.act(&obs, &starts, &mut memory, ActMode::Sample(&mut rng));
     }
-    assert!(decided > 0 && skipped > 0, "{decided} decided, {skipped} skipped");
+    assert!(
+        decided > 0 && skipped > 0,
+        "{decided} decided, {skipped} skipped"
+    );
 }
 
 #[test]
