@@ -8,6 +8,7 @@ use hwmrl_agents::hwm::{read_jsonl, write_jsonl, HwmAgent, HwmConfig};
 use hwmrl_agents::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use hwmrl_agents::tensor::to_vec;
 use hwmrl_agents::{ActMode, Agent, AgentConfig, Evaluation, Memory, Spaces};
+use hwmrl_envs::Buffer;
 use rand::SeedableRng;
 
 const SIDE: usize = 32;
@@ -199,7 +200,7 @@ fn each_loss_moves_only_its_parameters() {
     let (a, spaces) = agent(&small(), &device);
     // 12 steps: the high level decides several times, also once the graph offers a choice (its
     // loss uses only its decision steps, and a lone candidate has no gradient).
-    let batch = train_batch(&a, &spaces, 12, 2, 100);
+    let mut batch = train_batch(&a, &spaces, 12, 2, 100);
     let grads = |t: &Tensor<1>| GradientsParams::from_grads(t.clone().sum().backward(), &a);
     let (g, l, high, low) = (
         a.global.as_ref().unwrap(),
@@ -223,16 +224,24 @@ fn each_loss_moves_only_its_parameters() {
         );
     }
 
-    let eval = a.evaluate(&batch);
-    let gr = grads(loss(&eval, "cons"));
-    assert!(moved(low, &gr) && moved(&a.encoder, &gr));
-    assert!(!moved(high, &gr) && !moved(l, &gr) && !moved(g, &gr));
-
     // The high-level PPO term trains Q_h and the GAT, not the local model (r̂, q̂ detached).
     let eval = a.evaluate(&batch);
     let gr = grads(&eval.heads[0].log_prob);
     assert!(moved(high, &gr) && moved(&g.gat, &gr));
     assert!(!moved(l, &gr) && !moved(low, &gr));
+
+    // L_cons counts only rows whose sub-goal is an intermediate node, far and reachable. Which
+    // nodes the untrained high level drew depends on the (unseeded) initialisation, so every
+    // row gets one: node 1, 2 m straight ahead, all directions reachable (last: edits the batch).
+    batch.actions[0].fill(1);
+    let sub = a.extras_space().index_of("subgoal").unwrap();
+    batch.extras.fields[sub] = Buffer::F32([2.0, 1.0, 0.0].repeat(batch.len()));
+    let reach = spaces.info.index_of("reach").unwrap();
+    batch.info.fields[reach] = Buffer::F32(vec![1.0; batch.len() * 8]);
+    let eval = a.evaluate(&batch);
+    let gr = grads(loss(&eval, "cons"));
+    assert!(moved(low, &gr) && moved(&a.encoder, &gr));
+    assert!(!moved(high, &gr) && !moved(l, &gr) && !moved(g, &gr));
 }
 
 #[test]
