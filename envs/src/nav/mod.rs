@@ -516,7 +516,8 @@ impl Env for NavEnv {
                 .filter(|(j, _)| *j != i)
                 .map(|(_, p)| p.disc)
                 .collect();
-            contact_moving |= ep.pedestrians[i].step(cfg.step_seconds, &robot, &others);
+            contact_moving |=
+                ep.pedestrians[i].step(cfg.step_seconds, &robot, &others, &w.ped_grid);
         }
         ep.t += 1;
         ep.robot_vel = (ep.pos - old) / cfg.step_seconds;

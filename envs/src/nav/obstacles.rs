@@ -26,9 +26,7 @@ pub struct Pedestrian {
     pub speed: f32,
     pub pattern: Pattern,
     pub shirt: [u8; 3],
-    route: Vec<Vec2>,
-    /// Loop (patrol) or ping-pong (lines).
-    looped: bool,
+    route: Route,
     next: usize,
     forward: bool,
     /// Steps spent waiting for other pedestrians or the robot.
@@ -101,8 +99,9 @@ pub fn spawn(
                 let disc = disc_at(pos);
                 disc.gap(robot) >= clearance && peds.iter().all(|o| o.disc.gap(&disc) >= 0.1)
             };
-            if let Some((route, looped)) = route(pattern, grid, &free, robot_path, fits, rng) {
-                let disc = disc_at(route[0]);
+            if let Some(mut route) = route(pattern, grid, &free, robot_path, fits, rng) {
+                let disc = disc_at(route.points[0]);
+                route.plan_to(1, grid);
                 let speed = if p.speed_max > p.speed_min {
                     rng.random_range(p.speed_min..p.speed_max)
                 } else {
@@ -116,7 +115,6 @@ pub fn spawn(
                     pattern,
                     shirt,
                     route,
-                    looped,
                     next: 1,
                     forward: true,
                     waited: 0,
@@ -154,8 +152,7 @@ fn ray_on_grid(grid: &NavGrid, from: Vec2, dir: Vec2, max: f32) -> Vec2 {
 }
 
 /// A route for `pattern` that starts where `fits`. The start is checked after the pattern's
-/// last random draw, so a rejected start uses the same random numbers as an accepted one, and
-/// before the A* legs, which are most of a dense reset.
+/// last random draw, so a rejected start uses the same random numbers as an accepted one.
 fn route(
     pattern: Pattern,
     grid: &NavGrid,
@@ -163,7 +160,7 @@ fn route(
     robot_path: &[Vec2],
     fits: impl Fn(Vec2) -> bool,
     rng: &mut impl Rng,
-) -> Option<(Vec<Vec2>, bool)> {
+) -> Option<Route> {
     if free.is_empty() {
         return None;
     }
@@ -174,18 +171,18 @@ fn route(
             if !fits(points[0]) {
                 return None;
             }
-            let mut route = vec![points[0]];
-            for k in 0..n {
-                let leg = grid.path(points[k], points[(k + 1) % n])?;
-                route.extend(leg.into_iter().skip(1));
-            }
-            (route.len() >= 2).then_some((simplify(route), true))
+            // Every leg has a path, and the loop moves, exactly when planning them all would
+            // find so; the legs are planned as they are walked.
+            let p0 = points[0];
+            let legs_exist = points.iter().all(|&p| grid.connected(p0, p));
+            let moves = points.iter().any(|&p| grid.cell(p) != grid.cell(p0));
+            (legs_exist && moves).then(|| Route::patrol(&points))
         }
         Pattern::BackAndForth => {
             let a = random_free(grid, free, rng);
             let dir = from_heading(rng.random_range(0..8) as f32 * std::f32::consts::FRAC_PI_4);
             let b = ray_on_grid(grid, a, dir, rng.random_range(1.5..4.0));
-            (a.distance(b) >= 0.8 && fits(a)).then_some((vec![a, b], false))
+            (a.distance(b) >= 0.8 && fits(a)).then(|| Route::line(a, b))
         }
         Pattern::Crossing => {
             if robot_path.len() < 6 {
@@ -204,30 +201,100 @@ fn route(
                 return None;
             }
             let (a, b) = if rng.random_bool(0.5) { (a, b) } else { (b, a) };
-            fits(a).then_some((vec![a, b], false))
+            fits(a).then(|| Route::line(a, b))
         }
     }
 }
 
-/// Drop points that lie on a straight line between their neighbours.
-fn simplify(route: Vec<Vec2>) -> Vec<Vec2> {
-    let mut out: Vec<Vec2> = Vec::with_capacity(route.len());
-    for p in route {
-        if out.len() >= 2 {
-            let (a, b) = (out[out.len() - 2], out[out.len() - 1]);
-            if (b - a).perp_dot(p - b).abs() < 1e-5 && (b - a).dot(p - b) > 0.0 {
-                out.pop();
-            }
+/// Append `p` to a route, dropping the last point when it lies on a straight line between
+/// its neighbours. Only the last point can be dropped later: the others are final.
+fn push_simplified(out: &mut Vec<Vec2>, p: Vec2) {
+    if out.len() >= 2 {
+        let (a, b) = (out[out.len() - 2], out[out.len() - 1]);
+        if (b - a).perp_dot(p - b).abs() < 1e-5 && (b - a).dot(p - b) > 0.0 {
+            out.pop();
         }
-        out.push(p);
     }
-    out
+    out.push(p);
+}
+
+/// A pedestrian's route: a loop of A* legs through random points (patrol) or a straight line
+/// walked back and forth. Patrol legs are planned when the walk needs their vertices: a dense
+/// reset planned ten pedestrians' loops in full, most of which no episode lasts long enough to
+/// walk. The vertices are those of planning every leg and simplifying the whole loop.
+#[derive(Clone, Debug)]
+struct Route {
+    /// Simplified vertices planned so far; all but the last are final while legs are pending.
+    points: Vec<Vec2>,
+    /// Waypoints still to plan legs to, in reverse order (a loop's last is its start).
+    pending: Vec<Vec2>,
+    /// The waypoint the last planned leg ended at.
+    reached: Vec2,
+    /// Loop (patrol) or ping-pong (lines).
+    looped: bool,
+}
+
+impl Route {
+    fn line(a: Vec2, b: Vec2) -> Self {
+        Route {
+            points: vec![a, b],
+            pending: Vec::new(),
+            reached: b,
+            looped: false,
+        }
+    }
+
+    fn patrol(points: &[Vec2]) -> Self {
+        let start = points[0];
+        Route {
+            points: vec![start],
+            pending: std::iter::once(start)
+                .chain(points[1..].iter().rev().copied())
+                .collect(),
+            reached: start,
+            looped: true,
+        }
+    }
+
+    fn is_final(&self, i: usize) -> bool {
+        i + 1 < self.points.len() || self.pending.is_empty()
+    }
+
+    /// Plan legs until vertex `i` is final or the route is complete.
+    fn plan_to(&mut self, i: usize, grid: &NavGrid) {
+        while !self.is_final(i) {
+            let to = self.pending.pop().expect("pending legs");
+            let leg = grid
+                .path(self.reached, to)
+                .expect("checked connected at spawn");
+            for p in leg.into_iter().skip(1) {
+                push_simplified(&mut self.points, p);
+            }
+            self.reached = to;
+        }
+    }
+
+    fn plan_all(&mut self, grid: &NavGrid) {
+        self.plan_to(usize::MAX - 1, grid);
+    }
 }
 
 impl Pedestrian {
-    fn advance_target(&mut self) {
-        let n = self.route.len();
-        if self.looped {
+    /// Plan what one step from `next` in the walking direction needs (the whole loop to wrap
+    /// back past its start) and return the vertex count: the route's, or a bound above
+    /// `next + 1` that indexes as it would.
+    fn planned_len(&mut self, grid: &NavGrid) -> usize {
+        if self.forward {
+            self.route.plan_to(self.next + 1, grid);
+        } else if self.next == 0 {
+            self.route.plan_all(grid);
+        }
+        self.route.points.len()
+    }
+
+    fn advance_target(&mut self, grid: &NavGrid) {
+        let n = self.planned_len(grid);
+        if self.route.looped {
             self.next = if self.forward {
                 (self.next + 1) % n
             } else {
@@ -249,10 +316,10 @@ impl Pedestrian {
     }
 
     /// Turn back along the route: the new target is the vertex just passed.
-    fn turn_back(&mut self) {
-        let n = self.route.len();
+    fn turn_back(&mut self, grid: &NavGrid) {
         self.forward = !self.forward;
-        self.next = match (self.looped, self.forward) {
+        let n = self.planned_len(grid);
+        self.next = match (self.route.looped, self.forward) {
             (true, true) => (self.next + 1) % n,
             (true, false) => (self.next + n - 1) % n,
             (false, true) => (self.next + 1).min(n - 1),
@@ -264,12 +331,13 @@ impl Pedestrian {
     /// waiting for it or for `others` (pedestrians) in the way; after `PATIENCE` steps of waiting
     /// it turns back, so two pedestrians meeting in a corridor part again and a robot that
     /// stands its ground is not pressed forever. Returns true when the robot blocked the walk.
-    pub fn step(&mut self, dt: f32, robot: &Disc, others: &[Disc]) -> bool {
+    /// `grid` is the one the pedestrian spawned on, for the legs still to plan.
+    pub fn step(&mut self, dt: f32, robot: &Disc, others: &[Disc], grid: &NavGrid) -> bool {
         let start = self.disc.pos;
         let mut left = self.speed * dt;
         let mut blocked = false;
         while left > 1e-6 {
-            let target = self.route[self.next];
+            let target = self.route.points[self.next];
             let to = target - self.disc.pos;
             let d = to.length();
             let hop = d.min(left);
@@ -285,7 +353,7 @@ impl Pedestrian {
                 self.waited += 1;
                 if self.waited >= PATIENCE {
                     self.waited = 0;
-                    self.turn_back();
+                    self.turn_back(grid);
                 }
                 break;
             }
@@ -293,7 +361,7 @@ impl Pedestrian {
             self.disc.pos = pos;
             left -= hop;
             if hop >= d {
-                self.advance_target();
+                self.advance_target(grid);
             }
         }
         self.vel = (self.disc.pos - start) / dt;
@@ -304,6 +372,12 @@ impl Pedestrian {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A floor the line walkers never leave (lines plan no legs).
+    fn open_floor() -> NavGrid {
+        let scene = crate::nav::scene::Scene::single_room("office", 8.0, 4.0);
+        NavGrid::new(&scene, 0.25, PEDESTRIAN_HEIGHT, 0.1)
+    }
 
     /// A pedestrian walking a line through a robot that never moves.
     fn walker_towards_robot() -> (Pedestrian, Disc) {
@@ -318,8 +392,7 @@ mod tests {
             speed: 1.0,
             pattern: Pattern::BackAndForth,
             shirt: [0; 3],
-            route: vec![Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0)],
-            looped: false,
+            route: Route::line(Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0)),
             next: 1,
             forward: true,
             waited: 0,
@@ -335,7 +408,10 @@ mod tests {
     #[test]
     fn a_pedestrian_blocked_by_the_robot_turns_back() {
         let (mut ped, robot) = walker_towards_robot();
-        let blocked: Vec<bool> = (0..12).map(|_| ped.step(0.25, &robot, &[])).collect();
+        let grid = open_floor();
+        let blocked: Vec<bool> = (0..12)
+            .map(|_| ped.step(0.25, &robot, &[], &grid))
+            .collect();
         let first = blocked
             .iter()
             .position(|&b| b)
@@ -343,11 +419,118 @@ mod tests {
         let run = blocked[first..].iter().take_while(|&&b| b).count();
         assert_eq!(run, PATIENCE, "{blocked:?}");
         assert!(!ped.forward, "turned back");
-        assert!(!ped.step(0.25, &robot, &[]));
+        assert!(!ped.step(0.25, &robot, &[], &grid));
         assert!(
             ped.disc.gap(&robot) > 0.5,
             "walked away: {:?}",
             ped.disc.pos
+        );
+    }
+
+    /// Every leg of every route planned at spawn, as before routes were planned lazily.
+    fn planned_in_full(peds: &[Pedestrian], grid: &NavGrid) -> Vec<Pedestrian> {
+        let mut full = peds.to_vec();
+        for p in &mut full {
+            p.route.plan_all(grid);
+        }
+        full
+    }
+
+    /// Patrol loops by A* legs between their points, simplified as one sequence.
+    fn reference_loop(points: &[Vec2], grid: &NavGrid) -> Vec<Vec2> {
+        let mut raw = vec![points[0]];
+        for k in 0..points.len() {
+            let leg = grid
+                .path(points[k], points[(k + 1) % points.len()])
+                .unwrap();
+            raw.extend(leg.into_iter().skip(1));
+        }
+        raw.into_iter().fold(Vec::new(), |mut out, p| {
+            push_simplified(&mut out, p);
+            out
+        })
+    }
+
+    #[test]
+    fn lazily_planned_routes_walk_as_fully_planned_ones() {
+        use rand::SeedableRng;
+        let params = super::super::config::ObstacleConfig::preset(
+            super::super::config::ObstaclePreset::Dense,
+        )
+        .resolve();
+        let (mut wraps, mut back_past_start, mut turns, mut saved) = (0, 0, 0, 0);
+        for seed in 0..6 {
+            let scene =
+                crate::nav::scene::Scene::generate(crate::nav::scene::Family::Apartment, seed);
+            let grid = NavGrid::new(&scene, params.radius + 0.071, PEDESTRIAN_HEIGHT, 0.1);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let free: Vec<u32> = grid.free_cells().collect();
+            let robot = Disc {
+                pos: grid.center(free[free.len() / 2]),
+                radius: 0.18,
+                height: 0.88,
+            };
+            let mut lazy = spawn(&params, &grid, &robot, 0.5, &[], &mut rng).unwrap();
+            let mut full = planned_in_full(&lazy, &grid);
+            // Planned in full, a loop is the simplified sequence of all its legs.
+            for _ in 0..10 {
+                let n = rand::Rng::random_range(&mut rng, 2..=4);
+                let points: Vec<Vec2> = (0..n)
+                    .map(|_| random_free(&grid, &free, &mut rng))
+                    .collect();
+                if points.iter().all(|&p| grid.connected(points[0], p)) {
+                    let mut route = Route::patrol(&points);
+                    route.plan_all(&grid);
+                    assert_eq!(route.points, reference_loop(&points, &grid));
+                }
+            }
+            for t in 0..400 {
+                for i in 0..lazy.len() {
+                    let others = |peds: &[Pedestrian]| -> Vec<Disc> {
+                        peds.iter()
+                            .enumerate()
+                            .filter(|(j, _)| *j != i)
+                            .map(|(_, p)| p.disc)
+                            .collect()
+                    };
+                    let (ol, of) = (others(&lazy), others(&full));
+                    let (before, forward) = (lazy[i].next, lazy[i].forward);
+                    let a = lazy[i].step(0.25, &robot, &ol, &grid);
+                    let b = full[i].step(0.25, &robot, &of, &grid);
+                    assert_eq!(a, b, "seed {seed} step {t} pedestrian {i}");
+                    assert_eq!(
+                        lazy[i].disc.pos, full[i].disc.pos,
+                        "seed {seed} step {t} ped {i}"
+                    );
+                    assert_eq!(lazy[i].next, full[i].next);
+                    if lazy[i].route.looped {
+                        turns += (forward != lazy[i].forward) as usize;
+                        wraps += (forward && lazy[i].forward && lazy[i].next < before) as usize;
+                        back_past_start +=
+                            (!lazy[i].forward && before == 0 && lazy[i].next > 0) as usize;
+                    }
+                }
+                if t == 25 {
+                    let planned = |peds: &[Pedestrian]| -> usize {
+                        peds.iter().map(|p| p.route.points.len()).sum()
+                    };
+                    saved += planned(&full) - planned(&lazy);
+                }
+            }
+            for (l, f) in lazy.iter().zip(&full) {
+                assert_eq!(
+                    l.route.points[..l.route.points.len() - 1],
+                    f.route.points[..l.route.points.len() - 1]
+                );
+            }
+        }
+        assert!(
+            wraps > 0 && back_past_start > 0 && turns > 0,
+            "{wraps} wraps, {back_past_start} back past the start, {turns} turns"
+        );
+        assert!(
+            saved > 0,
+            "lazy planning leaves legs unplanned after 25 steps"
         );
     }
 }

@@ -29,9 +29,52 @@ pub struct NavGrid {
     /// Cells blocked by moving obstacles when `blocked[i] == stamp`.
     blocked: Vec<u32>,
     stamp: u32,
-    straight: u32,
-    diagonal: u32,
-    knight: u32,
+    /// Per cell, a bit per entry of `steps` whose move the static grid allows.
+    moves: Vec<u16>,
+    steps: [Step; 16],
+    /// Per free cell, the id of its connected component (`u32::MAX` for occupied cells).
+    component: Vec<u32>,
+    /// The least cost (mm) of a move per metre it covers: paths cost at least this much per
+    /// metre of straight line between their ends.
+    min_mm_per_m: f32,
+}
+
+/// A cell offset `(dx, dy)`.
+type Offset = (i64, i64);
+
+/// The 16 moves of a search (side, diagonal, knight): the target's offset, and the other
+/// cells the move crosses, which must be free too.
+const MOVES: [(Offset, &[Offset]); 16] = [
+    ((1, 0), &[]),
+    ((-1, 0), &[]),
+    ((0, 1), &[]),
+    ((0, -1), &[]),
+    ((1, 1), &[(1, 0), (0, 1)]),
+    ((1, -1), &[(1, 0), (0, -1)]),
+    ((-1, 1), &[(-1, 0), (0, 1)]),
+    ((-1, -1), &[(-1, 0), (0, -1)]),
+    ((2, 1), &[(1, 0), (0, 1), (1, 1)]),
+    ((1, 2), &[(1, 0), (0, 1), (1, 1)]),
+    ((2, -1), &[(1, 0), (0, -1), (1, -1)]),
+    ((1, -2), &[(1, 0), (0, -1), (1, -1)]),
+    ((-2, 1), &[(-1, 0), (0, 1), (-1, 1)]),
+    ((-1, 2), &[(-1, 0), (0, 1), (-1, 1)]),
+    ((-2, -1), &[(-1, 0), (0, -1), (-1, -1)]),
+    ((-1, -2), &[(-1, 0), (0, -1), (-1, -1)]),
+];
+
+/// One of `MOVES` on a grid of a given width: cell offsets and cost (mm).
+#[derive(Clone, Copy, Default)]
+struct Step {
+    crosses: [i64; 4],
+    len: usize,
+    cost: u32,
+}
+
+/// A search's heap key: ordered by estimated total cost, then cost so far, then cell, as the
+/// tuple `(f, g, cell)` would be, in one integer.
+fn key(f: u32, g: u32, cell: u32) -> u128 {
+    (f as u128) << 64 | (g as u128) << 32 | cell as u128
 }
 
 /// The parents a search settled, to walk a path back from its target.
@@ -69,9 +112,10 @@ impl NavGrid {
             free: vec![false; w * h],
             blocked: vec![0; w * h],
             stamp: 1,
-            straight: (res * 1000.0).round() as u32,
-            diagonal: (res * 1000.0 * std::f32::consts::SQRT_2).round() as u32,
-            knight: (res * 1000.0 * 5f32.sqrt()).round() as u32,
+            moves: Vec::new(),
+            steps: [Step::default(); 16],
+            min_mm_per_m: 0.0,
+            component: Vec::new(),
         };
         for room in &scene.rooms {
             g.for_cells_near(&room.rect, 0.0, |g, i, c| {
@@ -87,7 +131,72 @@ impl NavGrid {
                 }
             });
         }
+        g.plan_moves();
+        g.label_components();
         g
+    }
+
+    /// Fill `component` by a flood fill along the static moves.
+    fn label_components(&mut self) {
+        let mut component = vec![u32::MAX; self.free.len()];
+        let mut stack = Vec::new();
+        let mut next = 0;
+        for start in self.free_cells() {
+            if component[start as usize] != u32::MAX {
+                continue;
+            }
+            component[start as usize] = next;
+            stack.push(start);
+            while let Some(i) = stack.pop() {
+                for (j, _) in self.successors(i, false) {
+                    if component[j as usize] == u32::MAX {
+                        component[j as usize] = next;
+                        stack.push(j);
+                    }
+                }
+            }
+            next += 1;
+        }
+        self.component = component;
+    }
+
+    /// Whether [`NavGrid::path`] finds a path, without searching for it.
+    pub fn connected(&self, from: Vec2, to: Vec2) -> bool {
+        match (self.snap(from, false), self.snap(to, false)) {
+            (Some(a), Some(b)) => self.component[a as usize] == self.component[b as usize],
+            _ => false,
+        }
+    }
+
+    /// Fill `steps` and `moves` from `MOVES` and the static grid.
+    fn plan_moves(&mut self) {
+        let w = self.w as i64;
+        self.min_mm_per_m = f32::INFINITY;
+        for (step, &((dx, dy), via)) in self.steps.iter_mut().zip(&MOVES) {
+            let len = ((dx * dx + dy * dy) as f32).sqrt();
+            step.cost = (self.res * 1000.0 * len).round() as u32;
+            self.min_mm_per_m = self.min_mm_per_m.min(step.cost as f32 / (self.res * len));
+            step.len = 1 + via.len();
+            for (k, &(x, y)) in std::iter::once(&(dx, dy)).chain(via).enumerate() {
+                step.crosses[k] = y * w + x;
+            }
+        }
+        let free_at = |x: i64, y: i64| {
+            x >= 0 && y >= 0 && x < w && y < self.h as i64 && self.free[(y * w + x) as usize]
+        };
+        self.moves = (0..self.w * self.h)
+            .map(|i| {
+                let (x, y) = ((i % self.w) as i64, (i / self.w) as i64);
+                MOVES
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, ((dx, dy), via))| {
+                        free_at(x + dx, y + dy)
+                            && via.iter().all(|(vx, vy)| free_at(x + vx, y + vy))
+                    })
+                    .fold(0u16, |mask, (m, _)| mask | 1 << m)
+            })
+            .collect();
     }
 
     fn for_cells_near(&mut self, r: &Rect, margin: f32, mut f: impl FnMut(&mut Self, usize, Vec2)) {
@@ -152,51 +261,22 @@ impl NavGrid {
 
     /// Free neighbours with their cost in mm: 8 neighbours plus the 8 knight moves, which cuts
     /// the grid's overestimate of Euclidean length from 8 % to under 3 %. A diagonal needs both
-    /// side cells free, a knight move the two cells its segment crosses.
+    /// side cells free, a knight move the two cells its segment crosses. The static part is
+    /// read from `moves`; `with_obstacles` also needs the cells a move crosses unblocked.
     fn successors(&self, i: u32, with_obstacles: bool) -> impl Iterator<Item = (u32, u32)> {
-        let (x, y) = ((i as usize % self.w) as i64, (i as usize / self.w) as i64);
-        let ok = |dx: i64, dy: i64| {
-            let (nx, ny) = (x + dx, y + dy);
-            (nx >= 0 && ny >= 0 && nx < self.w as i64 && ny < self.h as i64)
-                .then(|| (ny as usize * self.w + nx as usize) as u32)
-                .filter(|&j| self.is_free(j, with_obstacles))
-        };
+        let mut mask = self.moves[i as usize];
         let mut out = [(0u32, 0u32); 16];
         let mut n = 0;
-        let mut push = |j: Option<u32>, cost: u32| {
-            if let Some(j) = j {
-                out[n] = (j, cost);
+        while mask != 0 {
+            let m = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            let step = &self.steps[m];
+            let cell = |k: usize| (i as i64 + step.crosses[k]) as u32;
+            let open = !with_obstacles
+                || (0..step.len).all(|k| self.blocked[cell(k) as usize] != self.stamp);
+            if open {
+                out[n] = (cell(0), step.cost);
                 n += 1;
-            }
-        };
-        let side = [ok(1, 0), ok(-1, 0), ok(0, 1), ok(0, -1)];
-        for s in side {
-            push(s, self.straight);
-        }
-        let mut diag = [None; 4];
-        for (k, (dx, dy, a, b)) in [(1, 1, 0, 2), (1, -1, 0, 3), (-1, 1, 1, 2), (-1, -1, 1, 3)]
-            .into_iter()
-            .enumerate()
-        {
-            if side[a].is_some() && side[b].is_some() {
-                diag[k] = ok(dx, dy);
-                push(diag[k], self.diagonal);
-            }
-        }
-        // Knight moves: (2·sx, sy) crosses the side cell (sx, 0) and the diagonal (sx, sy).
-        for (k, (sx, sy)) in [(1i64, 1i64), (1, -1), (-1, 1), (-1, -1)]
-            .into_iter()
-            .enumerate()
-        {
-            if diag[k].is_none() {
-                continue;
-            }
-            let (xs, ys) = (if sx > 0 { 0 } else { 1 }, if sy > 0 { 2 } else { 3 });
-            if side[xs].is_some() {
-                push(ok(2 * sx, sy), self.knight);
-            }
-            if side[ys].is_some() {
-                push(ok(sx, 2 * sy), self.knight);
             }
         }
         out.into_iter().take(n)
@@ -223,10 +303,16 @@ impl NavGrid {
     pub fn distance_field(&self, goal: Vec2) -> DistanceField {
         let mut dist = vec![UNREACHABLE; self.free.len()];
         if let Some(g) = self.snap(goal, false) {
-            self.search(g, None, false, u32::MAX, |i, cost| {
-                dist[i as usize] = cost as f32 / 1000.0;
-                true
-            });
+            self.search(
+                g,
+                None,
+                false,
+                |_, _| true,
+                |i, cost| {
+                    dist[i as usize] = cost as f32 / 1000.0;
+                    true
+                },
+            );
         }
         DistanceField { dist }
     }
@@ -234,17 +320,23 @@ impl NavGrid {
     /// Free cells connected to `from`.
     pub fn component(&self, from: u32) -> Vec<u32> {
         let mut cells = Vec::new();
-        self.search(from, None, false, u32::MAX, |i, _| {
-            cells.push(i);
-            true
-        });
+        self.search(
+            from,
+            None,
+            false,
+            |_, _| true,
+            |i, _| {
+                cells.push(i);
+                true
+            },
+        );
         cells
     }
 
     /// Shortest static path as cell centres (first = `from`'s cell).
     pub fn path(&self, from: Vec2, to: Vec2) -> Option<Vec<Vec2>> {
         let (s, t) = (self.snap(from, false)?, self.snap(to, false)?);
-        let parents = self.search(s, Some(t), false, u32::MAX, |i, _| i != t)?;
+        let parents = self.search(s, Some(t), false, |_, _| true, |i, _| i != t)?;
         let mut cells = vec![t];
         while let Some(&p) = cells.last().and_then(|&c| parents.get(&c)) {
             cells.push(p);
@@ -253,15 +345,15 @@ impl NavGrid {
     }
 
     /// Best-first search from `source` in order of cost (Dijkstra; A* towards `target` when
-    /// given), calling `visit(cell, cost_mm)` once per settled cell until it returns false or
-    /// the cost passes `limit`. Returns, when the search stopped at `target`, its chain of
-    /// parents.
+    /// given), calling `visit(cell, cost_mm)` once per settled cell until it returns false.
+    /// Only cells `admit(cell, cost_mm)` are reached. Returns, when the search stopped at
+    /// `target`, its chain of parents.
     fn search(
         &self,
         source: u32,
         target: Option<u32>,
         with_obstacles: bool,
-        limit: u32,
+        admit: impl Fn(u32, u32) -> bool,
         mut visit: impl FnMut(u32, u32) -> bool,
     ) -> Option<Parents> {
         let h = |i: u32| target.map_or(0, |t| self.heuristic(i, t));
@@ -270,15 +362,13 @@ impl NavGrid {
         let mut parent = target.map(|_| vec![u32::MAX; self.free.len()]);
         let mut heap = BinaryHeap::new();
         cost[source as usize] = 0;
-        heap.push(Reverse((h(source), 0u32, source)));
+        heap.push(Reverse(key(h(source), 0, source)));
         // A cell is pushed only with a lower cost than before, so the entry that matches its
         // cost is its one settling pop; the others are stale.
-        while let Some(Reverse((_, g, i))) = heap.pop() {
+        while let Some(Reverse(k)) = heap.pop() {
+            let (g, i) = ((k >> 32) as u32, k as u32);
             if g > cost[i as usize] {
                 continue;
-            }
-            if g > limit {
-                break;
             }
             if !visit(i, g) {
                 let parent = parent.filter(|_| Some(i) == target)?;
@@ -286,12 +376,12 @@ impl NavGrid {
             }
             for (j, c) in self.successors(i, with_obstacles) {
                 let n = g + c;
-                if n < cost[j as usize] {
+                if n < cost[j as usize] && admit(j, n) {
                     cost[j as usize] = n;
                     if let Some(p) = parent.as_mut() {
                         p[j as usize] = i;
                     }
-                    heap.push(Reverse((n + h(j), n, j)));
+                    heap.push(Reverse(key(n + h(j), n, j)));
                 }
             }
         }
@@ -362,6 +452,8 @@ pub fn reachable(grid: &NavGrid, from: Vec2, to: Vec2, budget: f32, with_obstacl
 }
 
 /// Reachability of `targets` from `from` within `budget` metres, with one bounded Dijkstra.
+/// It reaches only cells from which a target not yet found could still be within budget (by
+/// the straight-line bound), so it stops short of the full budget disc.
 pub fn reachable_many(
     grid: &NavGrid,
     from: Vec2,
@@ -383,13 +475,38 @@ pub fn reachable_many(
     if left == 0 {
         return;
     }
-    grid.search(s, None, with_obstacles, limit, |node, _| {
+    // Targets still sought: (cell, centre).
+    let sought = std::cell::RefCell::new(
+        cells
+            .iter()
+            .flatten()
+            .map(|&c| (c, grid.center(c)))
+            .collect::<Vec<_>>(),
+    );
+    let admit = |j: u32, cost: u32| {
+        let Some(slack) = limit.checked_sub(cost) else {
+            return false;
+        };
+        // The cheapest grid path from `j` to a centre is at least `min_mm_per_m` per metre
+        // of straight line.
+        let reach = (slack as f32 + 1.0) / grid.min_mm_per_m;
+        let c = grid.center(j);
+        sought
+            .borrow()
+            .iter()
+            .any(|&(_, t)| c.distance_squared(t) <= reach * reach)
+    };
+    grid.search(s, None, with_obstacles, admit, |node, _| {
+        if !sought.borrow().iter().any(|&(c, _)| c == node) {
+            return true;
+        }
         for (k, c) in cells.iter().enumerate() {
             if *c == Some(node) && out[k] == 0.0 {
                 out[k] = 1.0;
                 left -= 1;
             }
         }
+        sought.borrow_mut().retain(|&(c, _)| c != node);
         left > 0
     });
 }
@@ -433,6 +550,30 @@ mod tests {
     }
 
     #[test]
+    fn connected_is_whether_a_path_exists() {
+        use rand::{Rng, SeedableRng};
+        // The two rooms' wall closed: two components.
+        let mut closed = two_rooms();
+        closed.walls[0].rect = Rect::new(2.95, 0.0, 3.05, 4.0);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        for (k, scene) in [closed, Scene::generate(Family::Apartment, 2)]
+            .iter()
+            .enumerate()
+        {
+            let g = NavGrid::new(scene, 0.25, 1.7, 0.1);
+            let free: Vec<u32> = g.free_cells().collect();
+            let (mut yes, mut no) = (0, 0);
+            for _ in 0..60 {
+                let [a, b] = [0, 1].map(|_| g.center(free[rng.random_range(0..free.len())]));
+                let connected = g.connected(a, b);
+                assert_eq!(connected, g.path(a, b).is_some(), "{a} {b}");
+                (yes, no) = (yes + connected as usize, no + !connected as usize);
+            }
+            assert!(yes > 0 && (k > 0 || no > 0), "{yes} connected, {no} not");
+        }
+    }
+
+    #[test]
     fn obstacles_block_paths_only_when_asked() {
         let s = two_rooms();
         let mut g = NavGrid::new(&s, 0.18, 0.9, 0.05);
@@ -456,19 +597,90 @@ mod tests {
             .map(|_| (g.center(free[rng.random_range(0..free.len())]), 0.25))
             .collect();
         g.set_obstacles(&discs);
-        for _ in 0..40 {
+        let (mut yes, mut no) = (0, 0);
+        for q in 0..200 {
             let from = g.center(free[rng.random_range(0..free.len())]);
+            let (radius, budget) = [(1.0, 2.0), (0.6, 0.8), (1.5, 4.0)][q % 3];
             let targets: Vec<Vec2> = (0..8)
-                .map(|k| from + Vec2::from_angle(k as f32 * 0.785) * 1.0)
+                .map(|k| from + Vec2::from_angle(k as f32 * 0.785) * radius)
                 .collect();
             for with in [false, true] {
                 let mut out = [0.0; 8];
-                reachable_many(&g, from, &targets, 2.0, with, &mut out);
+                reachable_many(&g, from, &targets, budget, with, &mut out);
                 for (t, o) in targets.iter().zip(out) {
-                    assert_eq!(reachable(&g, from, *t, 2.0, with), o == 1.0);
+                    assert_eq!(reachable(&g, from, *t, budget, with), o == 1.0);
+                    (yes, no) = if o == 1.0 {
+                        (yes + 1, no)
+                    } else {
+                        (yes, no + 1)
+                    };
                 }
             }
         }
+        assert!(yes > 500 && no > 500, "{yes} reachable, {no} not");
+    }
+
+    /// `successors` as its rules read: each neighbour checked in place.
+    fn successors_by_rule(g: &NavGrid, i: u32, with_obstacles: bool) -> Vec<(u32, u32)> {
+        let (x, y) = ((i as usize % g.w) as i64, (i as usize / g.w) as i64);
+        let ok = |dx: i64, dy: i64| {
+            let (nx, ny) = (x + dx, y + dy);
+            (nx >= 0 && ny >= 0 && nx < g.w as i64 && ny < g.h as i64)
+                .then(|| (ny as usize * g.w + nx as usize) as u32)
+                .filter(|&j| g.is_free(j, with_obstacles))
+        };
+        let mm = |len: f32| (g.res * 1000.0 * len).round() as u32;
+        let (straight, diagonal, knight) = (mm(1.0), mm(2f32.sqrt()), mm(5f32.sqrt()));
+        let side = [ok(1, 0), ok(-1, 0), ok(0, 1), ok(0, -1)];
+        let mut out: Vec<(u32, u32)> = side.iter().flatten().map(|&j| (j, straight)).collect();
+        let corners = [(1, 1, 0, 2), (1, -1, 0, 3), (-1, 1, 1, 2), (-1, -1, 1, 3)];
+        let mut diag = [None; 4];
+        for (k, &(dx, dy, a, b)) in corners.iter().enumerate() {
+            if side[a].is_some() && side[b].is_some() {
+                diag[k] = ok(dx, dy);
+                out.extend(diag[k].map(|j| (j, diagonal)));
+            }
+        }
+        for (k, &(sx, sy, _, _)) in corners.iter().enumerate() {
+            if diag[k].is_some() {
+                out.extend(ok(2 * sx, sy).map(|j| (j, knight)));
+                out.extend(ok(sx, 2 * sy).map(|j| (j, knight)));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn move_masks_follow_the_neighbour_rules() {
+        use rand::{Rng, SeedableRng};
+        let scene = Scene::generate(Family::Apartment, 4);
+        let mut g = NavGrid::new(&scene, 0.18, 0.88, 0.1);
+        let free: Vec<u32> = g.free_cells().collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let discs: Vec<(Vec2, f32)> = (0..12)
+            .map(|_| (g.center(free[rng.random_range(0..free.len())]), 0.25))
+            .collect();
+        g.set_obstacles(&discs);
+        let mut blocked_moves = 0;
+        for i in 0..(g.w * g.h) as u32 {
+            let (all, open) = (g.successors(i, false), g.successors(i, true));
+            assert_eq!(
+                all.collect::<Vec<_>>(),
+                successors_by_rule(&g, i, false),
+                "{i}"
+            );
+            let open: Vec<_> = open.collect();
+            assert_eq!(
+                open,
+                successors_by_rule(&g, i, true),
+                "cell {i} with obstacles"
+            );
+            blocked_moves += g.successors(i, false).count() - open.len();
+        }
+        assert!(
+            blocked_moves > 100,
+            "the obstacles block moves: {blocked_moves}"
+        );
     }
 
     #[test]
