@@ -42,6 +42,9 @@ pub struct HwmAgent {
     cfg: HwmConfig,
     #[module(skip)]
     layout: Layout,
+    /// `extras_space()`, built once: its fields are looked up on every step.
+    #[module(skip)]
+    extras: ObsSpace,
 }
 
 /// The high level's outputs for `rows` steps.
@@ -115,7 +118,7 @@ impl HwmAgent {
             } else {
                 0
             };
-        Ok(Self {
+        let mut agent = Self {
             low: LowHead::new(d_low, cfg.encoder.mlp.min(256), layout.num_actions, device),
             encoder,
             global,
@@ -123,7 +126,10 @@ impl HwmAgent {
             high,
             cfg: cfg.clone(),
             layout,
-        })
+            extras: ObsSpace::default(),
+        };
+        agent.extras = agent.build_extras_space();
+        Ok(agent)
     }
 
     pub fn config(&self) -> &HwmConfig {
@@ -134,6 +140,31 @@ impl HwmAgent {
     pub fn without_safety_aggregation(mut self) -> Self {
         self.cfg.safety_aggregation = false;
         self
+    }
+
+    /// What the rollout stores per step for the update (see `extras_space`).
+    fn build_extras_space(&self) -> ObsSpace {
+        let f = |name: &str, len: usize| FieldSpec::new(name, &[len], DType::F32);
+        let (dz, n) = (self.dz(), self.cfg.max_nodes);
+        let mut fields = vec![
+            f("h0", dz),
+            f("z", dz),
+            f("window", self.cfg.history * self.d_step()),
+            f("subgoal", 3),
+            f("sub_dir", 1),
+            f("alpha", 1),
+            f("beta", 1),
+        ];
+        if self.cfg.global_model {
+            fields.extend([
+                f("nodes", n * self.d_node()),
+                f("adj", n * n),
+                f("node_mask", n),
+                f("cand_mask", n),
+                f("node_dir", n),
+            ]);
+        }
+        ObsSpace::new(fields)
     }
 
     fn dz(&self) -> usize {
@@ -149,7 +180,7 @@ impl HwmAgent {
     }
 
     fn extra(&self, name: &str) -> usize {
-        self.extras_space()
+        self.extras
             .index_of(name)
             .expect("extras field of this agent")
     }
@@ -195,16 +226,30 @@ impl HwmAgent {
         lm.forward(steps)
     }
 
+    /// The high level on `rows` of a batch: their states, goals (from `obs`), padded graphs
+    /// (from `extras`), local predictions and α, β (already one per row of `rows`).
+    #[allow(clippy::too_many_arguments)]
     fn high_forward(
         &self,
+        rows: &[usize],
         state: Tensor<2>,
-        goal: Tensor<2>,
-        g: GraphBatch,
+        obs: &ObsBatch,
+        extras: &ObsBatch,
         local: Option<&LocalPrediction>,
         alpha: Tensor<1>,
         beta: Tensor<1>,
     ) -> Option<HighOut> {
         let (global, high) = (self.global.as_ref()?, self.high.as_ref()?);
+        let device = device_of(self);
+        let idx = int_tensor(rows, &device);
+        let pick = |x: Tensor<2>| x.select(0, idx.clone());
+        let (state, goal) = (
+            pick(state),
+            pick(field_tensor(obs, self.encoder.fields().goal, 1.0, &device)),
+        );
+        let g = self.graph_batch(&extras.select_rows(rows), rows.len(), &device);
+        let local = local.map(|p| p.rows(idx.clone()));
+        let local = local.as_ref();
         let h = global.embed(g.nodes, g.adjacency);
         let q_h = high.q_values(h.clone(), goal);
         let risk = local.map(|p| at_directions(p.risk.clone(), g.direction.clone()));
@@ -268,21 +313,18 @@ impl HwmAgent {
                 value: spread(None),
             };
         }
-        let pick = |x: Tensor<2>| x.select(0, idx.clone());
         let extra = |name: &str| {
-            pick(field_tensor(&batch.extras, self.extra(name), 1.0, &device)).squeeze_dim::<1>(1)
+            field_tensor(&batch.extras, self.extra(name), 1.0, &device)
+                .select(0, idx.clone())
+                .squeeze_dim::<1>(1)
         };
         let out = self
             .high_forward(
-                pick(h),
-                pick(field_tensor(
-                    &batch.obs,
-                    self.encoder.fields().goal,
-                    1.0,
-                    &device,
-                )),
-                self.graph_batch(&batch.extras.select_rows(&acted), acted.len(), &device),
-                local.map(|p| p.rows(idx.clone())).as_ref(),
+                &acted,
+                h,
+                &batch.obs,
+                &batch.extras,
+                local,
                 extra("alpha"),
                 extra("beta"),
             )
@@ -453,7 +495,7 @@ impl HwmAgent {
                 .collect();
             // Stored per row for the update, which reads the rows that decided.
             let mut spread = |name: &str, f: fn(&super::graph::Padded) -> &Vec<f32>| {
-                let len = self.extras_space().fields[self.extra(name)].len();
+                let len = self.extras.fields[self.extra(name)].len();
                 let mut out = vec![0.0; rows * len];
                 for (p, &e) in padded.iter().zip(&high_rows) {
                     out[e * len..(e + 1) * len].copy_from_slice(f(p));
@@ -466,15 +508,13 @@ impl HwmAgent {
             spread("cand_mask", |p| &p.candidate_mask);
             spread("node_dir", |p| &p.direction);
             let out = (!high_rows.is_empty()).then(|| {
-                let idx = int_tensor(&high_rows, &device);
-                let pick = |x: Tensor<2>| x.select(0, idx.clone());
                 let of = |v: &[f32]| high_rows.iter().map(|&e| v[e]).collect::<Vec<f32>>();
-                let g = self.graph_batch(&extras.select_rows(&high_rows), high_rows.len(), &device);
                 self.high_forward(
-                    pick(h.clone()),
-                    pick(field_tensor(obs, fields.goal, 1.0, &device)),
-                    g,
-                    local.as_ref().map(|p| p.rows(idx.clone())).as_ref(),
+                    &high_rows,
+                    h.clone(),
+                    obs,
+                    &extras,
+                    local.as_ref(),
                     crate::tensor::float_tensor(of(&alpha), &device),
                     crate::tensor::float_tensor(of(&beta), &device),
                 )
@@ -664,27 +704,7 @@ impl Agent for HwmAgent {
     }
 
     fn extras_space(&self) -> ObsSpace {
-        let f = |name: &str, len: usize| FieldSpec::new(name, &[len], DType::F32);
-        let (dz, n) = (self.dz(), self.cfg.max_nodes);
-        let mut fields = vec![
-            f("h0", dz),
-            f("z", dz),
-            f("window", self.cfg.history * self.d_step()),
-            f("subgoal", 3),
-            f("sub_dir", 1),
-            f("alpha", 1),
-            f("beta", 1),
-        ];
-        if self.cfg.global_model {
-            fields.extend([
-                f("nodes", n * self.d_node()),
-                f("adj", n * n),
-                f("node_mask", n),
-                f("cand_mask", n),
-                f("node_dir", n),
-            ]);
-        }
-        ObsSpace::new(fields)
+        self.extras.clone()
     }
 
     fn label_space(&self) -> ObsSpace {
