@@ -30,8 +30,7 @@ pub fn choose(
     let mut actions = Vec::with_capacity(rows);
     let mut log_probs = Vec::with_capacity(rows);
     for row in logits.chunks(n) {
-        let max = row.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
-        let log_z = max + row.iter().map(|&l| (l - max).exp()).sum::<f32>().ln();
+        let log_z = log_normaliser(row);
         let a = match rng.as_deref_mut() {
             Some(rng) => {
                 let u: f32 = rng.random();
@@ -63,6 +62,12 @@ pub fn choose(
         log_probs.push(row[a] - log_z);
     }
     (actions, log_probs)
+}
+
+/// log Σ exp(row), computed stably; `row[i] - log_normaliser(row)` is the log-probability of `i`.
+pub fn log_normaliser(row: &[f32]) -> f32 {
+    let max = row.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
+    max + row.iter().map(|&l| (l - max).exp()).sum::<f32>().ln()
 }
 
 /// Softmax probabilities, for diagnostics.

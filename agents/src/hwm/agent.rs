@@ -23,7 +23,7 @@ use crate::activation::sigmoid;
 use crate::agent::{
     Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,
 };
-use crate::distribution::{choose, log_prob_entropy};
+use crate::distribution::{choose, log_normaliser, log_prob_entropy};
 use crate::encoder::Encoder;
 use crate::spaces::Spaces;
 use crate::tensor::{device_of, field_tensor, int_tensor, to_vec};
@@ -530,7 +530,8 @@ impl HwmAgent {
                 .flat_map(|e| row(row_of[e].expect("a deciding row runs the high level")))
                 .copied()
                 .collect();
-            let mut picks = choose(&deciding, n, reborrow(&mut rng)).0.into_iter();
+            let (picked, picked_log_prob) = choose(&deciding, n, reborrow(&mut rng));
+            let mut picks = picked.into_iter().zip(picked_log_prob);
             let q_h = out.as_ref().map(|o| to_vec(o.q_h.clone()));
             let node_risk = out.as_ref().and_then(|o| o.risk.clone().map(to_vec));
             let node_feas = out.as_ref().and_then(|o| o.feasibility.clone().map(to_vec));
@@ -542,19 +543,16 @@ impl HwmAgent {
                 let old = st.subgoal;
                 let mut log_prob = 0.0;
                 if need[e] {
-                    let l = row(row_of[e].expect("deciding row"));
-                    let pick = picks.next().expect("one pick per deciding row");
+                    let (pick, pick_log_prob) = picks.next().expect("one pick per deciding row");
                     // Sampling's last-bucket fallback could land on a padded node; the goal
                     // node is always a candidate.
-                    st.subgoal = if graph.is_candidate(pick) {
-                        pick
+                    (st.subgoal, log_prob) = if graph.is_candidate(pick) {
+                        (pick, pick_log_prob)
                     } else {
-                        GOAL_NODE
+                        let l = row(row_of[e].expect("deciding row"));
+                        (GOAL_NODE, l[GOAL_NODE] - log_normaliser(l))
                     };
                     st.since_high = 0;
-                    let max = l.iter().cloned().fold(f32::NEG_INFINITY, f32::max);
-                    let log_z = max + l.iter().map(|&x| (x - max).exp()).sum::<f32>().ln();
-                    log_prob = l[st.subgoal] - log_z;
                 }
                 st.since_high += 1;
                 let (dist, bearing) = graph.relative(st.subgoal, pos, heading);

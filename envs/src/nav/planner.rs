@@ -586,17 +586,29 @@ mod tests {
         assert_eq!(out, [0.0, 1.0]);
     }
 
-    #[test]
-    fn batch_reach_agrees_with_reachable() {
+    /// A robot's grid of a generated scene with `count` obstacles (radius 0.25 m) on random
+    /// free cells; its free cells and the random stream after placing them.
+    fn with_obstacles(
+        family: Family,
+        scene: u64,
+        count: usize,
+        seed: u64,
+    ) -> (NavGrid, Vec<u32>, rand_chacha::ChaCha8Rng) {
         use rand::{Rng, SeedableRng};
-        let scene = Scene::generate(Family::Hm3d, 5);
-        let mut g = NavGrid::new(&scene, 0.18, 0.88, 0.1);
+        let mut g = NavGrid::new(&Scene::generate(family, scene), 0.18, 0.88, 0.1);
         let free: Vec<u32> = g.free_cells().collect();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let discs: Vec<(Vec2, f32)> = (0..8)
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let discs: Vec<(Vec2, f32)> = (0..count)
             .map(|_| (g.center(free[rng.random_range(0..free.len())]), 0.25))
             .collect();
         g.set_obstacles(&discs);
+        (g, free, rng)
+    }
+
+    #[test]
+    fn batch_reach_agrees_with_reachable() {
+        use rand::Rng;
+        let (g, free, mut rng) = with_obstacles(Family::Hm3d, 5, 8, 1);
         let (mut yes, mut no) = (0, 0);
         for q in 0..200 {
             let from = g.center(free[rng.random_range(0..free.len())]);
@@ -652,15 +664,7 @@ mod tests {
 
     #[test]
     fn move_masks_follow_the_neighbour_rules() {
-        use rand::{Rng, SeedableRng};
-        let scene = Scene::generate(Family::Apartment, 4);
-        let mut g = NavGrid::new(&scene, 0.18, 0.88, 0.1);
-        let free: Vec<u32> = g.free_cells().collect();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let discs: Vec<(Vec2, f32)> = (0..12)
-            .map(|_| (g.center(free[rng.random_range(0..free.len())]), 0.25))
-            .collect();
-        g.set_obstacles(&discs);
+        let (g, _, _) = with_obstacles(Family::Apartment, 4, 12, 3);
         let mut blocked_moves = 0;
         for i in 0..(g.w * g.h) as u32 {
             let (all, open) = (g.successors(i, false), g.successors(i, true));
