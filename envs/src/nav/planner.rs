@@ -33,7 +33,7 @@ pub struct NavGrid {
     moves: Vec<u16>,
     steps: [Step; 16],
     /// Per free cell, the id of its connected component (`u32::MAX` for occupied cells).
-    component: Vec<u32>,
+    component_of: Vec<u32>,
     /// The least cost (mm) of a move per metre it covers: paths cost at least this much per
     /// metre of straight line between their ends.
     min_mm_per_m: f32,
@@ -115,7 +115,7 @@ impl NavGrid {
             moves: Vec::new(),
             steps: [Step::default(); 16],
             min_mm_per_m: 0.0,
-            component: Vec::new(),
+            component_of: Vec::new(),
         };
         for room in &scene.rooms {
             g.for_cells_near(&room.rect, 0.0, |g, i, c| {
@@ -136,7 +136,7 @@ impl NavGrid {
         g
     }
 
-    /// Fill `component` by a flood fill along the static moves.
+    /// Fill `component_of` by a flood fill along the static moves.
     fn label_components(&mut self) {
         let mut component = vec![u32::MAX; self.free.len()];
         let mut stack = Vec::new();
@@ -157,13 +157,13 @@ impl NavGrid {
             }
             next += 1;
         }
-        self.component = component;
+        self.component_of = component;
     }
 
     /// Whether [`NavGrid::path`] finds a path, without searching for it.
     pub fn connected(&self, from: Vec2, to: Vec2) -> bool {
         match (self.snap(from, false), self.snap(to, false)) {
-            (Some(a), Some(b)) => self.component[a as usize] == self.component[b as usize],
+            (Some(a), Some(b)) => self.component_of[a as usize] == self.component_of[b as usize],
             _ => false,
         }
     }
@@ -317,20 +317,12 @@ impl NavGrid {
         DistanceField { dist }
     }
 
-    /// Free cells connected to `from`.
+    /// The free cells connected to the free cell `from` (itself included), in index order.
     pub fn component(&self, from: u32) -> Vec<u32> {
-        let mut cells = Vec::new();
-        self.search(
-            from,
-            None,
-            false,
-            |_, _| true,
-            |i, _| {
-                cells.push(i);
-                true
-            },
-        );
-        cells
+        let id = self.component_of[from as usize];
+        self.free_cells()
+            .filter(|&i| self.component_of[i as usize] == id)
+            .collect()
     }
 
     /// Shortest static path as cell centres (first = `from`'s cell).
@@ -470,11 +462,7 @@ pub fn reachable_many(
         .iter()
         .map(|&p| grid.cell(p).filter(|&c| grid.is_free(c, with_obstacles)))
         .collect();
-    let mut left = cells.iter().flatten().count();
     let limit = (budget * 1000.0).round() as u32;
-    if left == 0 {
-        return;
-    }
     // Targets still sought: (cell, centre).
     let sought = std::cell::RefCell::new(
         cells
@@ -496,18 +484,20 @@ pub fn reachable_many(
             .iter()
             .any(|&(_, t)| c.distance_squared(t) <= reach * reach)
     };
+    if sought.borrow().is_empty() {
+        return;
+    }
+    // Each cell is visited once, so a found target's rows are set once.
     grid.search(s, None, with_obstacles, admit, |node, _| {
-        if !sought.borrow().iter().any(|&(c, _)| c == node) {
-            return true;
-        }
-        for (k, c) in cells.iter().enumerate() {
-            if *c == Some(node) && out[k] == 0.0 {
-                out[k] = 1.0;
-                left -= 1;
+        if sought.borrow().iter().any(|&(c, _)| c == node) {
+            for (o, c) in out.iter_mut().zip(&cells) {
+                if *c == Some(node) {
+                    *o = 1.0;
+                }
             }
+            sought.borrow_mut().retain(|&(c, _)| c != node);
         }
-        sought.borrow_mut().retain(|&(c, _)| c != node);
-        left > 0
+        !sought.borrow().is_empty()
     });
 }
 
