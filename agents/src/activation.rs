@@ -1,12 +1,21 @@
-//! tanh and sigmoid that are fast on the CPU.
+//! Activations that are fast on the CPU, as ops with a hand-written backward.
 //!
 //! The flex backend evaluates `tanh` with scalar libm calls, which made up 60% of a CartPole
-//! PPO run. Here vectorised passes over the raw buffer compute the value y (a rational
-//! approximation: Eigen's `generic_fast_tanh_float`, max error a few ulp), the derivative y'
-//! from y, and c = y − x·y'; the output is `x·y' + c`, which equals y in value and has y' as
-//! its gradient, at the cost of two autodiff ops.
+//! PPO run. Here one vectorised pass over the buffer computes the value (tanh: a rational
+//! approximation, Eigen's `generic_fast_tanh_float`, max error a few ulp; σ(x) = (1 +
+//! tanh(x/2)) / 2), and the backward reads the derivative off the output y: tanh′ = 1 − y²,
+//! σ′ = y(1 − y). [`crate::dense`] applies the same activations fused with a dense layer. Both
+//! ops are implemented for Flex, the backend hwmrl builds with, and autodiff over it.
 
+use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::autodiff::Autodiff;
+use burn::backend::flex::FlexTensor;
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{backend_extension, Backend, Dispatch, Flex};
 use burn::prelude::*;
+use burn::tensor::DType;
 
 const CLAMP: f32 = 7.905_311;
 const ALPHA: [f32; 7] = [
@@ -34,106 +43,134 @@ pub fn tanh_scalar(x: f32) -> f32 {
     x * p / q
 }
 
-/// tanh' from the value y = tanh(x).
+/// `f()`, compiled for AVX2 (twice SSE2's width) where the CPU has it: loops over slices in `f`
+/// vectorise to the wider registers; the operations are the same, so are the results.
 #[inline(always)]
-fn tanh_slope(y: f32) -> f32 {
-    1.0 - y * y
-}
-
-/// σ(x) = (1 + tanh(x/2)) / 2.
-#[inline(always)]
-fn sigmoid_scalar(x: f32) -> f32 {
-    0.5 * tanh_scalar(0.5 * x) + 0.5
-}
-
-/// σ' = σ(1 − σ), from the value.
-#[inline(always)]
-fn sigmoid_slope(y: f32) -> f32 {
-    y * (1.0 - y)
-}
-
-/// `x.iter().map(f).collect()`, without zeroing the buffer first, and inlined so that it
-/// compiles with the caller's target features (`collect` is not, and stays SSE2).
-#[inline(always)]
-fn map_collect(x: &[f32], f: impl Fn(f32) -> f32) -> Vec<f32> {
-    let mut out = Vec::with_capacity(x.len());
-    for (o, &x) in out.spare_capacity_mut().iter_mut().zip(x) {
-        o.write(f(x));
-    }
-    // SAFETY: the capacity is at least x.len(), and the loop wrote the first x.len() elements.
-    unsafe { out.set_len(x.len()) };
-    out
-}
-
-/// y = f(x) and, with `grad`, y' = slope(y) with y replaced by c = y − x·y'.
-#[inline(always)]
-fn eval(
-    f: impl Fn(f32) -> f32,
-    slope: impl Fn(f32) -> f32,
-    x: &[f32],
-    grad: bool,
-) -> (Vec<f32>, Vec<f32>) {
-    let mut y = map_collect(x, f);
-    if !grad {
-        return (y, Vec::new());
-    }
-    let dy = map_collect(&y, slope);
-    for ((y, &x), &d) in y.iter_mut().zip(x).zip(&dy) {
-        *y -= x * d;
-    }
-    (y, dy)
-}
-
-/// [`eval`], compiled for AVX2 (twice SSE2's width) where the CPU has it; the operations are
-/// the same, so are the results.
-fn eval_fast(
-    f: impl Fn(f32) -> f32,
-    slope: impl Fn(f32) -> f32,
-    x: &[f32],
-    grad: bool,
-) -> (Vec<f32>, Vec<f32>) {
+fn vectorised<R>(f: impl FnOnce() -> R) -> R {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         #[target_feature(enable = "avx2")]
-        fn eval_avx2(
-            f: impl Fn(f32) -> f32,
-            slope: impl Fn(f32) -> f32,
-            x: &[f32],
-            grad: bool,
-        ) -> (Vec<f32>, Vec<f32>) {
-            eval(f, slope, x, grad)
+        fn avx2<R>(f: impl FnOnce() -> R) -> R {
+            f()
         }
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { eval_avx2(f, slope, x, grad) };
+        return unsafe { avx2(f) };
     }
-    eval(f, slope, x, grad)
+    f()
 }
 
-fn apply<const D: usize>(
-    x: Tensor<D>,
-    f: impl Fn(f32) -> f32,
-    slope: impl Fn(f32) -> f32,
-) -> Tensor<D> {
-    let grad = x.is_autodiff();
-    let data = x.clone().detach().into_data().convert::<f32>();
-    let shape = data.shape().clone();
-    let xs = data.as_slice::<f32>().expect("f32 data");
-    let (y, dy) = eval_fast(f, slope, xs, grad);
-    let device = x.device();
-    let tensor = |v: Vec<f32>| Tensor::from_data(TensorData::new(v, shape.clone()), &device);
-    if grad {
-        x * tensor(dy) + tensor(y)
-    } else {
-        tensor(y)
+/// An elementwise activation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Nonlinearity {
+    Identity,
+    Tanh,
+    Sigmoid,
+    Relu,
+}
+
+impl Nonlinearity {
+    /// act(z), in place.
+    pub(crate) fn apply(self, z: &mut [f32]) {
+        match self {
+            Nonlinearity::Identity => {}
+            Nonlinearity::Tanh => map(z, tanh_scalar),
+            Nonlinearity::Sigmoid => map(z, |x| 0.5 * tanh_scalar(0.5 * x) + 0.5),
+            Nonlinearity::Relu => map(z, |x| x.max(0.0)),
+        }
     }
+
+    /// grad · act′, in place, with act′ read from the output y.
+    pub(crate) fn slope(self, grad: &mut [f32], y: &[f32]) {
+        match self {
+            Nonlinearity::Identity => {}
+            Nonlinearity::Tanh => scale(grad, y, |y| 1.0 - y * y),
+            Nonlinearity::Sigmoid => scale(grad, y, |y| y * (1.0 - y)),
+            Nonlinearity::Relu => scale(grad, y, |y| (y > 0.0) as u8 as f32),
+        }
+    }
+}
+
+#[inline(always)]
+fn map(z: &mut [f32], f: impl Fn(f32) -> f32) {
+    vectorised(|| z.iter_mut().for_each(|z| *z = f(*z)))
+}
+
+/// g ← g · f(y).
+#[inline(always)]
+fn scale(grad: &mut [f32], y: &[f32], f: impl Fn(f32) -> f32) {
+    vectorised(|| grad.iter_mut().zip(y).for_each(|(g, &y)| *g *= f(y)))
+}
+
+/// The values of `t` in a buffer of their own, to change in place (copied when `t` is a view
+/// or shares its buffer).
+pub(crate) fn owned(t: FlexTensor) -> FlexTensor {
+    assert_eq!(t.dtype(), DType::F32, "f32 only");
+    let mut own = t.to_contiguous();
+    drop(t);
+    let _ = own.storage_mut::<f32>(); // copies a buffer still shared
+    own
+}
+
+#[backend_extension(Flex, Autodiff)]
+pub trait ActivationOps: Backend {
+    fn activate(x: FloatTensor<Self>, act: Nonlinearity) -> FloatTensor<Self>;
+}
+
+impl ActivationOps for Flex {
+    fn activate(x: FlexTensor, act: Nonlinearity) -> FlexTensor {
+        let mut y = owned(x);
+        act.apply(y.storage_mut::<f32>());
+        y
+    }
+}
+
+#[derive(Debug)]
+struct ActivationBackward(Nonlinearity);
+
+impl Backward<Flex, 1> for ActivationBackward {
+    /// The output y.
+    type State = FlexTensor;
+
+    fn backward(self, ops: Ops<Self::State, 1>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let [node] = ops.parents;
+        let mut grad = owned(grads.consume::<Flex>(&ops.node));
+        self.0
+            .slope(grad.storage_mut::<f32>(), ops.state.storage::<f32>());
+        if let Some(node) = node {
+            grads.register::<Flex>(node.id, grad);
+        }
+    }
+}
+
+impl<C: CheckpointStrategy> ActivationOps for Autodiff<Flex, C> {
+    fn activate(x: FloatTensor<Self>, act: Nonlinearity) -> FloatTensor<Self> {
+        let prepared = ActivationBackward(act)
+            .prepare::<C>([x.node()])
+            .compute_bound()
+            .stateful();
+        match prepared {
+            OpsKind::Tracked(prep) => {
+                let y = Flex::activate(x.into_primitive(), act);
+                prep.finish(y.clone(), y)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(Flex::activate(x.into_primitive(), act)),
+        }
+    }
+}
+
+pub fn activate<const D: usize>(x: Tensor<D>, act: Nonlinearity) -> Tensor<D> {
+    Tensor::from_dispatch(<Dispatch as ActivationOps>::activate(
+        x.into_dispatch(),
+        act,
+    ))
 }
 
 pub fn tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    apply(x, tanh_scalar, tanh_slope)
+    activate(x, Nonlinearity::Tanh)
 }
 
 pub fn sigmoid<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    apply(x, sigmoid_scalar, sigmoid_slope)
+    activate(x, Nonlinearity::Sigmoid)
 }
 
 #[cfg(test)]
@@ -158,6 +195,10 @@ mod tests {
                 burn::tensor::activation::tanh as fn(Tensor<2>) -> Tensor<2>,
             ),
             (sigmoid, burn::tensor::activation::sigmoid),
+            (
+                |x| activate(x, Nonlinearity::Relu),
+                burn::tensor::activation::relu,
+            ),
         ] {
             let x1 = Tensor::<2>::from_floats(data, &device).require_grad();
             let x2 = Tensor::<2>::from_floats(data, &device).require_grad();
@@ -165,14 +206,70 @@ mod tests {
             y1.clone()
                 .to_data()
                 .assert_approx_eq::<f32>(&y2.to_data(), burn::tensor::Tolerance::absolute(1e-6));
+            // The loss weights every output differently, so a wrong slope shows.
+            let c = Tensor::<2>::from_floats([[1.0, -2.0, 3.0, 0.5, 2.0]], &device);
             let (g1, g2) = (
-                (y1 * 3.0).sum().backward(),
-                (theirs(x2.clone()) * 3.0).sum().backward(),
+                (y1 * c.clone()).sum().backward(),
+                (theirs(x2.clone()) * c).sum().backward(),
             );
             x1.grad(&g1).unwrap().to_data().assert_approx_eq::<f32>(
                 &x2.grad(&g2).unwrap().to_data(),
                 burn::tensor::Tolerance::absolute(1e-5),
             );
         }
+    }
+
+    /// Five steps of a GRU cell, where outputs feed several ops and buffers are reused in
+    /// place: values (with and without autodiff) and weight gradients as with burn's ops.
+    #[test]
+    fn recurrent_cell_matches_burns_own_ops() {
+        type F = fn(Tensor<2>) -> Tensor<2>;
+        let run = |sig: F, th: F, device: &Device| {
+            let values = |n: usize, k: f32| -> Vec<f32> {
+                (0..n)
+                    .map(|i| ((i as f32 * k).sin() * 4e4).fract())
+                    .collect()
+            };
+            let tensor = |n, k, shape: [usize; 2]| {
+                Tensor::<2>::from_data(TensorData::new(values(n, k), shape), device)
+            };
+            let (mut wi, mut wh) = (tensor(27, 0.3, [3, 9]), tensor(27, 0.7, [3, 9]));
+            if device.is_autodiff() {
+                (wi, wh) = (wi.require_grad(), wh.require_grad());
+            }
+            let (mut h, s) = (Tensor::<2>::zeros([4, 3], device), 3);
+            for t in 0..5 {
+                let x = tensor(12, 0.1 + t as f32, [4, 3]);
+                let (gi, gh) = (x.matmul(wi.clone()), h.clone().matmul(wh.clone()));
+                let r = sig(gi.clone().narrow(1, 0, s) + gh.clone().narrow(1, 0, s));
+                let z = sig(gi.clone().narrow(1, s, s) + gh.clone().narrow(1, s, s));
+                let n = th(gi.narrow(1, 2 * s, s) + r * gh.narrow(1, 2 * s, s));
+                h = (z.clone().neg() + 1.0) * n + z * h;
+            }
+            let mut out = crate::tensor::to_vec(h.clone());
+            if device.is_autodiff() {
+                let g = (h * tensor(12, 0.9, [4, 3])).sum().backward();
+                out.extend(crate::tensor::to_vec(wi.grad(&g).unwrap()));
+                out.extend(crate::tensor::to_vec(wh.grad(&g).unwrap()));
+            }
+            out
+        };
+        use burn::tensor::activation as burn_act;
+        for device in [Device::flex(), Device::flex().autodiff()] {
+            let ours = run(sigmoid, tanh, &device);
+            let theirs = run(burn_act::sigmoid, burn_act::tanh, &device);
+            assert_eq!(ours.len(), if device.is_autodiff() { 66 } else { 12 });
+            for (a, b) in ours.iter().zip(&theirs) {
+                assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn leaves_its_input_unchanged() {
+        let x = Tensor::<1>::from_floats([-1.0, 0.5, 2.0], &Device::flex());
+        let before = x.to_data();
+        let _ = tanh(x.clone());
+        x.to_data().assert_eq(&before, true);
     }
 }
