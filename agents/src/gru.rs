@@ -4,6 +4,7 @@
 //! inside a sequence wherever an episode starts, exactly as it was during the rollout.
 
 use crate::activation::{sigmoid, tanh};
+use crate::dense::dense_layer;
 use burn::nn::Linear;
 use burn::prelude::*;
 use hwmrl_envs::{DType, FieldSpec, ObsBatch, ObsSpace};
@@ -130,7 +131,7 @@ impl GruTower {
 
     fn features(&self, x: Tensor<2>) -> Tensor<2> {
         match &self.embed {
-            Some(e) => self.activation.apply(e.forward(x)),
+            Some(e) => dense_layer(e, x, self.activation.into()),
             None => x,
         }
     }

@@ -6,6 +6,7 @@
 
 pub mod activation;
 pub mod agent;
+pub mod dense;
 pub mod distribution;
 pub mod encoder;
 pub mod gru;

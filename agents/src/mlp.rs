@@ -3,9 +3,9 @@
 
 use burn::nn::Linear;
 use burn::prelude::*;
-use burn::tensor::activation::relu;
 
-use crate::activation::tanh;
+use crate::activation::Nonlinearity;
+use crate::dense::dense_layer;
 use hwmrl_envs::ObsBatch;
 use serde::{Deserialize, Serialize};
 
@@ -23,11 +23,11 @@ pub enum Activation {
     Relu,
 }
 
-impl Activation {
-    pub fn apply<const D: usize>(self, x: Tensor<D>) -> Tensor<D> {
-        match self {
-            Activation::Tanh => tanh(x),
-            Activation::Relu => relu(x),
+impl From<Activation> for Nonlinearity {
+    fn from(a: Activation) -> Self {
+        match a {
+            Activation::Tanh => Nonlinearity::Tanh,
+            Activation::Relu => Nonlinearity::Relu,
         }
     }
 }
@@ -81,10 +81,10 @@ impl Mlp {
     }
 
     pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
-        for layer in &self.hidden {
-            x = self.activation.apply(layer.forward(x));
+        for l in &self.hidden {
+            x = dense_layer(l, x, self.activation.into());
         }
-        self.out.forward(x)
+        dense_layer(&self.out, x, Nonlinearity::Identity)
     }
 }
 
