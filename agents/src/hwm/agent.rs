@@ -226,18 +226,15 @@ impl HwmAgent {
         lm.forward(steps)
     }
 
-    /// The high level on `rows` of a batch: their states, goals (from `obs`), padded graphs
-    /// (from `extras`), local predictions and α, β (already one per row of `rows`).
-    #[allow(clippy::too_many_arguments)]
+    /// The high level on `rows` of a batch: their states, local predictions, goals (from
+    /// `obs`), padded graphs and α, β (from `extras`).
     fn high_forward(
         &self,
         rows: &[usize],
         state: Tensor<2>,
+        local: Option<&LocalPrediction>,
         obs: &ObsBatch,
         extras: &ObsBatch,
-        local: Option<&LocalPrediction>,
-        alpha: Tensor<1>,
-        beta: Tensor<1>,
     ) -> Option<HighOut> {
         let (global, high) = (self.global.as_ref()?, self.high.as_ref()?);
         let device = device_of(self);
@@ -247,6 +244,9 @@ impl HwmAgent {
             pick(state),
             pick(field_tensor(obs, self.encoder.fields().goal, 1.0, &device)),
         );
+        let weight =
+            |name| pick(field_tensor(extras, self.extra(name), 1.0, &device)).squeeze_dim::<1>(1);
+        let (alpha, beta) = (weight("alpha"), weight("beta"));
         let g = self.graph_batch(&extras.select_rows(rows), rows.len(), &device);
         let local = local.map(|p| p.rows(idx.clone()));
         let local = local.as_ref();
@@ -313,21 +313,8 @@ impl HwmAgent {
                 value: spread(None),
             };
         }
-        let extra = |name: &str| {
-            field_tensor(&batch.extras, self.extra(name), 1.0, &device)
-                .select(0, idx.clone())
-                .squeeze_dim::<1>(1)
-        };
         let out = self
-            .high_forward(
-                &acted,
-                h,
-                &batch.obs,
-                &batch.extras,
-                local,
-                extra("alpha"),
-                extra("beta"),
-            )
+            .high_forward(&acted, h, local, &batch.obs, &batch.extras)
             .expect("global model and high head");
         let chosen: Vec<usize> = acted.iter().map(|&i| batch.actions[0][i]).collect();
         let (log_prob, entropy) = log_prob_entropy(out.logits, &chosen);
@@ -508,17 +495,8 @@ impl HwmAgent {
             spread("cand_mask", |p| &p.candidate_mask);
             spread("node_dir", |p| &p.direction);
             let out = (!high_rows.is_empty()).then(|| {
-                let of = |v: &[f32]| high_rows.iter().map(|&e| v[e]).collect::<Vec<f32>>();
-                self.high_forward(
-                    &high_rows,
-                    h.clone(),
-                    obs,
-                    &extras,
-                    local.as_ref(),
-                    crate::tensor::float_tensor(of(&alpha), &device),
-                    crate::tensor::float_tensor(of(&beta), &device),
-                )
-                .expect("global model and high head")
+                self.high_forward(&high_rows, h.clone(), local.as_ref(), obs, &extras)
+                    .expect("global model and high head")
             });
             let logits = out
                 .as_ref()
