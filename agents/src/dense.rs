@@ -4,8 +4,8 @@
 //! each with its own buffers and graph bookkeeping; on CartPole's 64-64 MLPs that bookkeeping,
 //! not the arithmetic, is most of a gradient step. Here the forward is one matrix product onto
 //! the bias and one pass for the activation, the backward one pass (act′ from y, bias
-//! gradient) and the two products. It is implemented for Flex, the backend hwmrl builds with, and
-//! autodiff over it.
+//! gradient) and the two products. It is implemented for Flex, the backend hwmrl builds with,
+//! and autodiff over it.
 
 use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
 use burn::backend::autodiff::grads::Gradients;

@@ -263,19 +263,26 @@ impl Route {
     /// Plan legs until vertex `i` is final or the route is complete.
     fn plan_to(&mut self, i: usize, grid: &NavGrid) {
         while !self.is_final(i) {
-            let to = self.pending.pop().expect("pending legs");
-            let leg = grid
-                .path(self.reached, to)
-                .expect("checked connected at spawn");
-            for p in leg.into_iter().skip(1) {
-                push_simplified(&mut self.points, p);
-            }
-            self.reached = to;
+            self.plan_leg(grid);
         }
     }
 
     fn plan_all(&mut self, grid: &NavGrid) {
-        self.plan_to(usize::MAX - 1, grid);
+        while !self.pending.is_empty() {
+            self.plan_leg(grid);
+        }
+    }
+
+    /// Plan the leg to the next pending waypoint.
+    fn plan_leg(&mut self, grid: &NavGrid) {
+        let to = self.pending.pop().expect("pending legs");
+        let leg = grid
+            .path(self.reached, to)
+            .expect("checked connected at spawn");
+        for p in leg.into_iter().skip(1) {
+            push_simplified(&mut self.points, p);
+        }
+        self.reached = to;
     }
 }
 
