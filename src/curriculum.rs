@@ -4,7 +4,8 @@ use std::collections::VecDeque;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Curriculum, EnvConfig, Rule};
+use crate::config::loader::{from_section, lookup};
+use crate::config::{merge, Curriculum, EnvConfig, Invalid, Rule, Stage};
 
 /// Where training is in its curriculum (saved in checkpoints).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -61,18 +62,41 @@ impl CurriculumState {
     }
 }
 
-/// The env settings of a stage: the stage's `env` tree merged onto the base section.
+/// The env settings of stage `index`: the stage's `env` tree merged onto the base section,
+/// checked as a whole env section. An error names the stage's key that caused it, e.g.
+/// `curriculum.stages.2.env.nav.resolution`.
 pub fn stage_env(
     base: &EnvConfig,
     curriculum: &Curriculum,
-    stage: usize,
-) -> Result<EnvConfig, String> {
-    let Some(s) = curriculum.stages.get(stage).filter(|s| !s.env.is_null()) else {
+    index: usize,
+) -> Result<EnvConfig, Invalid> {
+    let Some(stage) = curriculum.stages.get(index).filter(|s| !s.env.is_null()) else {
         return Ok(base.clone());
     };
-    let mut tree = serde_yaml::to_value(base).map_err(|e| e.to_string())?;
-    crate::config::merge(&mut tree, &s.env);
-    serde_yaml::from_value(tree).map_err(|e| format!("curriculum stage `{}`: env: {e}", s.name))
+    let blame = |e: Invalid| blame_stage(stage, index, e);
+    let mut tree =
+        serde_yaml::to_value(base).map_err(|e| blame(Invalid::new("", e.to_string())))?;
+    merge(&mut tree, &stage.env);
+    let env: EnvConfig = from_section(&tree).map_err(blame)?;
+    env.check().map_err(blame)?;
+    Ok(env)
+}
+
+/// An error about the merged env of stage `index` (key relative to `env`), placed at the
+/// deepest key of the stage's override on its path: the base section was valid on its own.
+fn blame_stage(stage: &Stage, index: usize, e: Invalid) -> Invalid {
+    let segments: Vec<&str> = e.key.split('.').filter(|s| !s.is_empty()).collect();
+    let set = (1..=segments.len())
+        .rev()
+        .find(|&n| lookup(&stage.env, &segments[..n].join(".")).is_some())
+        .unwrap_or(0);
+    let message = if set == segments.len() {
+        e.message
+    } else {
+        format!("makes env.{} invalid: {}", e.key, e.message)
+    };
+    let at = Invalid::new(segments[..set].join("."), message);
+    at.under(&format!("curriculum.stages.{index}.env"))
 }
 
 #[cfg(test)]

@@ -101,6 +101,7 @@ pub fn evaluate(
     let (returns, lengths, metrics) = exp.agent.build(
         &spaces,
         &device,
+        None,
         Episodes {
             venv,
             opts,

@@ -16,6 +16,7 @@ pub mod gae;
 pub mod grad;
 pub mod logging;
 pub mod ppo;
+pub mod preflight;
 pub mod progress;
 pub mod replay;
 pub mod rollout;

@@ -8,6 +8,7 @@ use std::sync::Arc;
 use clap::{Parser, Subcommand};
 
 use hwmrl::config::{self, Experiment, Loaded};
+use hwmrl::preflight;
 use hwmrl::progress::ProgressReporter;
 use hwmrl::trainer::{train, TrainOptions};
 
@@ -199,7 +200,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Config { config, sets } => {
-            let loaded: Loaded<Experiment> = config::load(&config, &sets)?;
+            let loaded: Loaded<Experiment> = preflight::load(&config, &sets)?;
             print!("{}", config::to_yaml(&loaded.config));
             Ok(())
         }
@@ -230,7 +231,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                     return Err(fail(2, "train needs --config FILE (or --resume RUN_DIR)"))
                 }
             };
-            let loaded: Loaded<Experiment> = config::load(&config_path, &sets)?;
+            let loaded: Loaded<Experiment> = preflight::load(&config_path, &sets)?;
             if !resuming {
                 if run_dir.join("checkpoints").exists() {
                     return Err(fail(
@@ -277,7 +278,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             seeds,
             episodes,
         } => {
-            let loaded: Loaded<Experiment> = config::load(&config, &sets)?;
+            let loaded: Loaded<Experiment> = preflight::load(&config, &sets)?;
             if seeds.is_empty() || episodes == 0 {
                 return Err(fail(2, "--seeds and --episodes must not be empty or zero"));
             }
@@ -394,13 +395,13 @@ fn run(cli: Cli) -> Result<(), Failure> {
         } => {
             let loaded = run_config(&run_dir, split, scenario, sets)?;
             let exp = &loaded.config;
-            let Some(nav) = exp.env.nav.as_ref().filter(|_| exp.env.id == "nav") else {
+            let Some(nav) = exp.env.nav() else {
                 return Err(fail(
                     2,
                     format!(
                         "{}: env.id: replay needs the navigation env (`nav`), got `{}`",
                         run_dir.join("config.yaml").display(),
-                        exp.env.id
+                        exp.env.id()
                     ),
                 ));
             };
@@ -434,7 +435,7 @@ fn run_config(
             sets.push(format!("{key}={v}"));
         }
     }
-    Ok(config::load(&run_dir.join("config.yaml"), &sets)?)
+    Ok(preflight::load(&run_dir.join("config.yaml"), &sets)?)
 }
 
 /// The `env.nav` section of a config whose env is the navigation world.
@@ -442,18 +443,18 @@ fn nav_config(
     path: &std::path::Path,
     sets: &[String],
 ) -> Result<hwmrl::envs::nav::NavConfig, Failure> {
-    let loaded: Loaded<Experiment> = config::load(path, sets)?;
-    if loaded.config.env.id != "nav" {
-        return Err(fail(
+    let loaded: Loaded<Experiment> = preflight::load(path, sets)?;
+    match loaded.config.env.nav() {
+        Some(nav) => Ok(nav.clone()),
+        None => Err(fail(
             2,
             format!(
                 "{}: env.id: this command needs the navigation env (`nav`), got `{}`",
                 path.display(),
-                loaded.config.env.id
+                loaded.config.env.id()
             ),
-        ));
+        )),
     }
-    Ok(loaded.config.env.nav.unwrap_or_default())
 }
 
 fn default_run_dir(config: &std::path::Path, seed: Option<u64>) -> PathBuf {

@@ -48,6 +48,7 @@ pub fn replay(
     exp.agent.build(
         &spaces,
         &Device::flex(),
+        None,
         Episode {
             env,
             ckpt: &ckpt,

@@ -118,16 +118,18 @@ pub fn train(exp: &Experiment, opts: &TrainOptions) -> Result<TrainSummary, Trai
     } else {
         0
     };
-    let venv =
-        make_vec_env(&stage_env(&exp.env, &exp.curriculum, stage).map_err(TrainError::Resume)?)?;
+    let venv = make_vec_env(
+        &stage_env(&exp.env, &exp.curriculum, stage)
+            .map_err(|e| TrainError::Resume(e.to_string()))?,
+    )?;
     let spaces = Spaces {
         obs: venv.observation_space().clone(),
         action: venv.action_space().clone(),
         info: venv.info_space().clone(),
     };
     let device = Device::flex().autodiff();
-    device.seed(exp.seed);
-    exp.agent.build(&spaces, &device, Job { exp, opts, venv })?
+    exp.agent
+        .build(&spaces, &device, Some(exp.seed), Job { exp, opts, venv })?
 }
 
 fn resume_stage(run_dir: &Path) -> Result<usize, TrainError> {
@@ -411,8 +413,8 @@ impl<'a, A: Agent> Trainer<'a, A> {
         let Some(stage) = self.pending_stage.take() else {
             return Ok(());
         };
-        let env_cfg =
-            stage_env(&self.exp.env, &self.exp.curriculum, stage).map_err(TrainError::Resume)?;
+        let env_cfg = stage_env(&self.exp.env, &self.exp.curriculum, stage)
+            .map_err(|e| TrainError::Resume(e.to_string()))?;
         self.venv = make_vec_env(&env_cfg)?;
         self.venv
             .reset(hwmrl_envs::splitmix64(self.exp.seed ^ stage as u64));

@@ -19,6 +19,17 @@ struct Case {
 const GOOD: &str =
     "env: {id: CartPole-v1, num_envs: 2}\ntrainer: {total_steps: 64, n_steps: 8, batch_size: 16}\n";
 
+/// A small navigation experiment: static, then a stage with pedestrians.
+const NAV_STAGES: &str = "env: {id: nav, num_envs: 1, nav: {resolution: 16}}
+curriculum:
+  stages:
+    - {name: static, env: {nav: {obstacles: {preset: static}}}, until: {env_steps: 100}}
+    - {name: mild, env: {nav: {obstacles: {preset: mild}}}}
+";
+
+const NAV_DENSE_150: &str =
+    "env:\n  id: nav\n  nav: {resolution: 16, obstacles: {preset: dense, count: 150}}\n";
+
 const CASES: &[Case] = &[
     Case {
         name: "unknown top-level key",
@@ -78,13 +89,13 @@ const CASES: &[Case] = &[
         name: "unknown env",
         files: &[("exp.yaml", "env:\n  id: Pong-v5\n")],
         args: &[],
-        expect: "exp.yaml:2: env.id: unknown env `Pong-v5`",
+        expect: "exp.yaml:2: env.id: unknown variant `Pong-v5`, expected `CartPole-v1` or `nav`",
     },
     Case {
         name: "settings for another env",
         files: &[("exp.yaml", "env:\n  id: CartPole-v1\n  nav: {}\n")],
         args: &[],
-        expect: "exp.yaml:3: env.nav: given, but env.id is CartPole-v1",
+        expect: "exp.yaml:3: env.nav: unknown key, expected one of `num_envs`, `threads`, `cartpole`",
     },
     Case {
         name: "stage without a rule before the last",
@@ -115,10 +126,10 @@ const CASES: &[Case] = &[
         name: "error inside an included file",
         files: &[
             ("exp.yaml", "include: part.yaml\nseed: 2\n"),
-            ("part.yaml", "env:\n  num_envs: 0\n"),
+            ("part.yaml", "env:\n  id: CartPole-v1\n  num_envs: 0\n"),
         ],
         args: &[],
-        expect: "part.yaml:2: env.num_envs: must be >= 1",
+        expect: "part.yaml:3: env.num_envs: must be in 1..=1024, got 0",
     },
     Case {
         name: "YAML syntax error",
@@ -157,6 +168,168 @@ const CASES: &[Case] = &[
         expect: "--set seed=[1]: seed: invalid type",
     },
     Case {
+        name: "nav value out of range",
+        files: &[("exp.yaml", "env:\n  id: nav\n  nav: {resolution: 0}\n")],
+        args: &[],
+        expect: "exp.yaml:3: env.nav.resolution: must be in 8..=512",
+    },
+    Case {
+        name: "misspelt nav key",
+        files: &[("exp.yaml", "env:\n  id: nav\n  nav:\n    resolutoin: 64\n")],
+        args: &[],
+        expect: "exp.yaml:4: env.nav.resolutoin: unknown key",
+    },
+    Case {
+        name: "unknown obstacle preset",
+        files: &[(
+            "exp.yaml",
+            "env:\n  id: nav\n  nav:\n    obstacles: {preset: crowded}\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:4: env.nav.obstacles.preset: unknown variant `crowded`",
+    },
+    Case {
+        name: "nav value of the wrong type",
+        files: &[("exp.yaml", "env:\n  id: nav\n  nav:\n    max_steps: many\n")],
+        args: &[],
+        expect: "exp.yaml:4: env.nav.max_steps: invalid type",
+    },
+    Case {
+        name: "nav values inconsistent with each other",
+        files: &[(
+            "exp.yaml",
+            "env:\n  id: nav\n  nav:\n    geodesic_min: 5\n    geodesic_max: 2\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:5: env.nav.geodesic_max: must be > geodesic_min",
+    },
+    Case {
+        name: "more pedestrians than the scene holds (found by building the env)",
+        files: &[("exp.yaml", NAV_DENSE_150)],
+        args: &[],
+        expect: "exp.yaml:3: env.nav",
+    },
+    Case {
+        name: "graph too small for its own nodes",
+        files: &[("exp.yaml", "agent:\n  name: hwm\n  max_nodes: 1\n")],
+        args: &[],
+        expect: "exp.yaml:3: agent.max_nodes: must be in 2..=1024, got 1",
+    },
+    Case {
+        name: "initial alpha outside its range",
+        files: &[(
+            "exp.yaml",
+            "agent:\n  name: hwm\n  alpha_range: [0.5, 2.0]\n  alpha0: 3.0\n",
+        )],
+        args: &[],
+        expect: "agent.alpha0: must be in [0.5, 2], got 3",
+    },
+    Case {
+        name: "zero-width hidden layer",
+        files: &[("exp.yaml", "agent: {name: mlp, hidden: [64, 0]}\n")],
+        args: &[],
+        expect: "exp.yaml:1: agent.hidden.1: must be in 1..=8192, got 0",
+    },
+    Case {
+        name: "zero GRU state",
+        files: &[("exp.yaml", "agent:\n  name: gru\n  hidden: 0\n")],
+        args: &[],
+        expect: "exp.yaml:3: agent.hidden: must be in 1..=8192, got 0",
+    },
+    Case {
+        name: "zero encoder state",
+        files: &[(
+            "exp.yaml",
+            "agent:\n  name: ppo_e2e\n  encoder:\n    hidden: 0\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:4: agent.encoder.hidden: must be in 1..=8192, got 0",
+    },
+    Case {
+        name: "unknown backbone",
+        files: &[(
+            "exp.yaml",
+            "agent:\n  name: ppo_e2e\n  encoder: {backbone: resnet50}\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:3: agent.encoder.backbone: unknown variant `resnet50`",
+    },
+    Case {
+        name: "agent that does not fit the env",
+        files: &[("exp.yaml", "env: {id: CartPole-v1}\nagent:\n  name: hwm\n")],
+        args: &[],
+        expect: "exp.yaml:3: agent.name: agent `hwm` does not fit this env",
+    },
+    Case {
+        name: "misspelt key in a curriculum stage",
+        files: &[("exp.yaml", NAV_STAGES)],
+        args: &["--set", "curriculum.stages.1.env.nav.resolutoin=64"],
+        expect: "--set curriculum.stages.1.env.nav.resolutoin=64: curriculum.stages.1.env.nav.resolutoin: unknown key",
+    },
+    Case {
+        name: "misspelt key in a curriculum stage of the file",
+        files: &[(
+            "exp.yaml",
+            "env: {id: nav, num_envs: 1, nav: {resolution: 16}}\ncurriculum:\n  stages:\n    - {name: static, until: {env_steps: 100}}\n    - name: dense\n      env: {nav: {obstacles: {preset: dense, sped_max: 2}}}\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:6: curriculum.stages.1.env.nav.obstacles.sped_max: unknown key",
+    },
+    Case {
+        name: "out-of-range value in a curriculum stage",
+        files: &[("exp.yaml", NAV_STAGES)],
+        args: &["--set", "curriculum.stages.1.env.nav.obstacles.count=500"],
+        expect: "curriculum.stages.1.env.nav.obstacles.count: must be <= 200",
+    },
+    Case {
+        name: "a stage that makes the base invalid",
+        files: &[("exp.yaml", NAV_STAGES)],
+        args: &["--set", "curriculum.stages.1.env.nav.geodesic_min=30"],
+        expect: "exp.yaml:5: curriculum.stages.1.env.nav: makes env.nav.geodesic_max invalid: must be > geodesic_min",
+    },
+    Case {
+        name: "a stage that changes the observations",
+        files: &[("exp.yaml", NAV_STAGES)],
+        args: &["--set", "curriculum.stages.1.env.nav.resolution=32"],
+        expect: "curriculum.stages.1.env: changes the observation",
+    },
+    Case {
+        name: "a stage that changes the number of envs",
+        files: &[("exp.yaml", NAV_STAGES)],
+        args: &["--set", "curriculum.stages.1.env.num_envs=2"],
+        expect: "curriculum.stages.1.env.num_envs: is fixed for the whole run",
+    },
+    Case {
+        name: "a stage rule with two conditions",
+        files: &[(
+            "exp.yaml",
+            "curriculum:\n  stages:\n    - {name: a, until: {env_steps: 5, success_rate: 0.5}}\n    - {name: b}\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:3: curriculum.stages.0.until: give exactly one of",
+    },
+    Case {
+        name: "a stage with settings of another env",
+        files: &[(
+            "exp.yaml",
+            "curriculum:\n  stages:\n    - name: a\n      env: {nav: {resolution: 32}}\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:4: curriculum.stages.0.env.nav: unknown key",
+    },
+    Case {
+        name: "--set through a number",
+        files: &[("exp.yaml", GOOD)],
+        args: &["--set", "trainer.n_steps.x=1"],
+        expect: "--set trainer.n_steps.x=1: trainer.n_steps.x: cannot set: `trainer.n_steps` is a number",
+    },
+    Case {
+        name: "--set of a negative count",
+        files: &[("exp.yaml", GOOD)],
+        args: &["--set", "env.num_envs=-3"],
+        expect: "--set env.num_envs=-3: env.num_envs: invalid value",
+    },
+    Case {
         name: "config file missing",
         files: &[],
         args: &[],
@@ -179,7 +352,7 @@ fn expand(args: &[&str], dir: &Path) -> Vec<String> {
 
 #[test]
 fn every_malformed_config_fails_with_one_located_error() {
-    assert!(CASES.len() >= 15);
+    assert!(CASES.len() >= 30);
     for case in CASES {
         let tmp = common::tempdir();
         for (name, text) in case.files {
@@ -276,21 +449,58 @@ fn bad_arguments_exit_with_code_two() {
 }
 
 #[test]
+fn eval_overrides_are_checked_like_a_config() {
+    let tmp = common::tempdir();
+    let run = tmp.path().join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join("config.yaml"), NAV_STAGES).unwrap();
+    let run_dir = run.display().to_string();
+    let cases: [(&[&str], &str); 3] = [
+        (
+            &["--set", "env.nav.resolution=0"],
+            "--set env.nav.resolution=0: env.nav.resolution: must be in 8..=512",
+        ),
+        (
+            &["--scenario", "crowded"],
+            "env.nav.obstacles.preset: unknown variant `crowded`",
+        ),
+        (
+            &["--split", "validation"],
+            "env.nav.split: unknown variant `validation`",
+        ),
+    ];
+    for (extra, expect) in cases {
+        let mut args: Vec<String> = vec!["eval".into(), "--run-dir".into(), run_dir.clone()];
+        args.extend(extra.iter().map(|a| a.to_string()));
+        let out = hwmrl(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{extra:?}: {stderr}");
+        assert!(
+            stderr.contains(expect),
+            "{extra:?}: `{stderr}` lacks `{expect}`"
+        );
+    }
+    let names: Vec<_> = std::fs::read_dir(&run)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names, ["config.yaml"], "eval wrote nothing");
+}
+
+#[test]
 fn the_shipped_configs_are_valid() {
-    for entry in std::fs::read_dir(common::workspace().join("configs")).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "yaml") {
-            let out = hwmrl(&[
-                "config".into(),
-                "--config".into(),
-                path.display().to_string(),
-            ]);
-            assert!(
-                out.status.success(),
-                "{}: {}",
-                path.display(),
-                String::from_utf8_lossy(&out.stderr)
-            );
-        }
+    for path in common::shipped_configs() {
+        let out = hwmrl(&[
+            "config".into(),
+            "--config".into(),
+            path.display().to_string(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            path.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
 }

@@ -13,7 +13,9 @@ use serde::{Deserialize, Serialize};
 use crate::activation::tanh;
 use crate::gru::GruCell;
 use crate::init::{linear, HIDDEN_GAIN};
+use crate::mlp::MAX_WIDTH;
 use crate::tensor::field_tensor;
+use hwmrl_envs::check::{within, Invalid};
 
 /// Which CNN turns the RGB-D image into features.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -47,6 +49,15 @@ impl Default for EncoderConfig {
             embed: 32,
             hidden: 256,
         }
+    }
+}
+
+impl EncoderConfig {
+    /// Range checks; keys relative to the section holding the encoder.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        within("mlp", self.mlp, 1, MAX_WIDTH)?;
+        within("embed", self.embed, 1, MAX_WIDTH)?;
+        within("hidden", self.hidden, 1, MAX_WIDTH)
     }
 }
 

@@ -13,9 +13,10 @@ use serde::{Deserialize, Serialize};
 use crate::agent::{Act, ActMode, Agent, Evaluation, HeadSpec, Memory, TrainBatch};
 use crate::distribution::log_prob_entropy;
 use crate::init::{linear, HIDDEN_GAIN, POLICY_GAIN, VALUE_GAIN};
-use crate::mlp::{Activation, Mlp};
+use crate::mlp::{check_layers, Activation, Mlp, MAX_WIDTH};
 use crate::spaces::Spaces;
 use crate::tensor::{concat_f32_fields, device_of, field_tensor, mask_tensor, to_vec};
+use hwmrl_envs::check::{within, Invalid};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -39,6 +40,15 @@ impl Default for GruConfig {
             activation: Activation::Relu,
             critic_gru: true,
         }
+    }
+}
+
+impl GruConfig {
+    /// Range checks; keys relative to the `agent` section.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        within("embed", self.embed, 0, MAX_WIDTH)?;
+        within("hidden", self.hidden, 1, MAX_WIDTH)?;
+        check_layers("head_hidden", &self.head_hidden)
     }
 }
 

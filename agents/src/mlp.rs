@@ -6,6 +6,7 @@ use burn::prelude::*;
 
 use crate::activation::Nonlinearity;
 use crate::dense::dense_layer;
+use hwmrl_envs::check::{check, within, Invalid};
 use hwmrl_envs::ObsBatch;
 use serde::{Deserialize, Serialize};
 
@@ -46,6 +47,29 @@ impl Default for MlpConfig {
             hidden: vec![64, 64],
             activation: Activation::Tanh,
         }
+    }
+}
+
+/// Widest layer a config may ask for: wider ones would only exhaust memory.
+pub const MAX_WIDTH: usize = 8192;
+/// Most hidden layers in one MLP.
+pub const MAX_LAYERS: usize = 16;
+
+/// Hidden layer sizes: at most [`MAX_LAYERS`], each in `1..=MAX_WIDTH`.
+pub fn check_layers(key: &str, hidden: &[usize]) -> Result<(), Invalid> {
+    check(hidden.len() <= MAX_LAYERS, key, || {
+        format!("at most {MAX_LAYERS} layers, got {}", hidden.len())
+    })?;
+    for (i, &w) in hidden.iter().enumerate() {
+        within(&format!("{key}.{i}"), w, 1, MAX_WIDTH)?;
+    }
+    Ok(())
+}
+
+impl MlpConfig {
+    /// Range checks; keys relative to the `agent` section.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        check_layers("hidden", &self.hidden)
     }
 }
 

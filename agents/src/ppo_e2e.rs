@@ -20,6 +20,13 @@ pub struct PpoE2eConfig {
     pub encoder: EncoderConfig,
 }
 
+impl PpoE2eConfig {
+    /// Range checks; keys relative to the `agent` section.
+    pub fn validate(&self) -> Result<(), hwmrl_envs::check::Invalid> {
+        self.encoder.validate().map_err(|e| e.under("encoder"))
+    }
+}
+
 #[derive(Module, Debug)]
 pub struct PpoE2eAgent {
     encoder: Encoder,

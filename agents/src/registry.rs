@@ -1,23 +1,41 @@
 //! Agents by name, so a YAML file swaps one for another with one line (`agent.name`).
 
 use burn::prelude::*;
+use hwmrl_envs::check::{tagged, Invalid};
 use serde::{Deserialize, Serialize};
 
 use crate::agent::Agent;
+use crate::encoder::EncoderError;
 use crate::gru::{GruAgent, GruConfig};
-use crate::hwm::{HwmAgent, HwmConfig};
+use crate::hwm::{HwmAgent, HwmConfig, HwmError};
+use crate::init::seeded;
 use crate::mlp::{MlpAgent, MlpConfig};
 use crate::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use crate::spaces::Spaces;
 
 /// The `agent:` section of a config: `name` picks the agent, the other keys configure it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "name", rename_all = "snake_case", deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "name", rename_all = "snake_case")]
 pub enum AgentConfig {
     Mlp(MlpConfig),
     Gru(GruConfig),
     Hwm(HwmConfig),
     PpoE2e(PpoE2eConfig),
+}
+
+/// The names `agent.name` takes, in `AgentConfig`'s order.
+const NAMES: &[&str] = &["mlp", "gru", "hwm", "ppo_e2e"];
+
+impl<'de> Deserialize<'de> for AgentConfig {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let (name, rest) = tagged::split(deserializer, "name", NAMES)?;
+        match name.as_str() {
+            "mlp" => tagged::variant(rest).map(AgentConfig::Mlp),
+            "gru" => tagged::variant(rest).map(AgentConfig::Gru),
+            "hwm" => tagged::variant(rest).map(AgentConfig::Hwm),
+            _ => tagged::variant(rest).map(AgentConfig::PpoE2e),
+        }
+    }
 }
 
 impl Default for AgentConfig {
@@ -26,10 +44,15 @@ impl Default for AgentConfig {
     }
 }
 
+/// Why an agent cannot be built for an env.
 #[derive(Debug, thiserror::Error)]
 pub enum BuildError {
-    #[error("agent `{agent}` does not fit this env: {reason}")]
-    Incompatible { agent: &'static str, reason: String },
+    #[error("agent `{agent}` needs a discrete action space")]
+    NotDiscrete { agent: &'static str },
+    #[error("agent `hwm` does not fit this env: {0}")]
+    Hwm(#[source] HwmError),
+    #[error("agent `ppo_e2e` does not fit this env: {0}")]
+    PpoE2e(#[source] EncoderError),
 }
 
 /// Something to do with a freshly built agent, whatever its type (the trainer, evaluation …).
@@ -56,36 +79,54 @@ impl AgentConfig {
         }
     }
 
-    /// Build the agent on `device` and hand it to `f`.
+    /// Range checks of the agent's keys; the error's key is relative to the `agent` section.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        match self {
+            AgentConfig::Mlp(c) => c.validate(),
+            AgentConfig::Gru(c) => c.validate(),
+            AgentConfig::Hwm(c) => c.validate(),
+            AgentConfig::PpoE2e(c) => c.validate(),
+        }
+    }
+
+    /// Build the agent on `device` and hand it to `f`. With `seed`, its parameters are drawn at
+    /// once from that seed alone ([`seeded`]); without, they stay lazy (burn draws each on first
+    /// use), which is what an agent about to load a checkpoint, or only being checked, needs.
     pub fn build<F: WithAgent>(
         &self,
         spaces: &Spaces,
         device: &Device,
+        seed: Option<u64>,
         f: F,
     ) -> Result<F::Output, BuildError> {
         if !matches!(spaces.action, hwmrl_envs::ActionSpace::Discrete(_)) {
-            return Err(BuildError::Incompatible {
-                agent: self.name(),
-                reason: "it needs a discrete action space".into(),
-            });
+            return Err(BuildError::NotDiscrete { agent: self.name() });
         }
         Ok(match self {
-            AgentConfig::Mlp(c) => f.run(MlpAgent::new(c, spaces, device)),
-            AgentConfig::Gru(c) => f.run(GruAgent::new(c, spaces, device)),
-            AgentConfig::Hwm(c) => {
-                f.run(
-                    HwmAgent::new(c, spaces, device).map_err(|e| BuildError::Incompatible {
-                        agent: "hwm",
-                        reason: e.to_string(),
-                    })?,
-                )
+            AgentConfig::Mlp(c) => {
+                f.run(init(device, seed, || Ok(MlpAgent::new(c, spaces, device)))?)
             }
-            AgentConfig::PpoE2e(c) => f.run(PpoE2eAgent::new(c, spaces, device).map_err(|e| {
-                BuildError::Incompatible {
-                    agent: "ppo_e2e",
-                    reason: e.to_string(),
-                }
+            AgentConfig::Gru(c) => {
+                f.run(init(device, seed, || Ok(GruAgent::new(c, spaces, device)))?)
+            }
+            AgentConfig::Hwm(c) => f.run(init(device, seed, || {
+                HwmAgent::new(c, spaces, device).map_err(BuildError::Hwm)
+            })?),
+            AgentConfig::PpoE2e(c) => f.run(init(device, seed, || {
+                PpoE2eAgent::new(c, spaces, device).map_err(BuildError::PpoE2e)
             })?),
         })
+    }
+}
+
+/// Run `build`, seeded ([`seeded`]) when a seed is given.
+fn init<M: Module>(
+    device: &Device,
+    seed: Option<u64>,
+    build: impl FnOnce() -> Result<M, BuildError>,
+) -> Result<M, BuildError> {
+    match seed {
+        Some(seed) => seeded(device, seed, build),
+        None => build(),
     }
 }

@@ -5,6 +5,7 @@ use burn::optim::GradientsParams;
 use burn::prelude::*;
 use hwmrl_agents::hwm::synthetic::{self, rollout, train_batch};
 use hwmrl_agents::hwm::{read_jsonl, write_jsonl, HwmAgent, HwmConfig};
+use hwmrl_agents::init::seeded;
 use hwmrl_agents::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use hwmrl_agents::tensor::to_vec;
 use hwmrl_agents::{ActMode, Agent, AgentConfig, Evaluation, Memory, Spaces};
@@ -26,12 +27,17 @@ fn small() -> HwmConfig {
     c
 }
 
+/// Initialised from a fixed seed, so no test depends on a lucky draw.
+const SEED: u64 = 11;
+
 fn agent(cfg: &HwmConfig, device: &Device) -> (HwmAgent, Spaces) {
     let spaces = synthetic::spaces(SIDE);
-    (
-        HwmAgent::new(cfg, &spaces, device).expect("agent fits"),
-        spaces,
-    )
+    let a = seeded(device, SEED, || HwmAgent::new(cfg, &spaces, device)).expect("agent fits");
+    (a, spaces)
+}
+
+fn e2e(cfg: &PpoE2eConfig, spaces: &Spaces, device: &Device) -> PpoE2eAgent {
+    seeded(device, SEED, || PpoE2eAgent::new(cfg, spaces, device)).expect("agent fits")
 }
 
 fn loss<'a>(eval: &'a Evaluation, name: &str) -> &'a Tensor<1> {
@@ -128,7 +134,7 @@ fn evaluate_reproduces_act_log_probs_across_resets() {
     let e2e_cfg = PpoE2eConfig {
         encoder: small().encoder,
     };
-    let e2e = PpoE2eAgent::new(&e2e_cfg, &spaces, &device).unwrap();
+    let e2e = e2e(&e2e_cfg, &spaces, &device);
     let (batch, stored) = rollout(&e2e, &spaces, 12, 2, 5);
     let eval = e2e.evaluate(&batch);
     assert_close(
@@ -342,7 +348,7 @@ fn ppo_e2e_runs_end_to_end_without_aux_losses() {
     let mut cfg = PpoE2eConfig::default();
     cfg.encoder.hidden = 16;
     cfg.encoder.mlp = 32;
-    let a = PpoE2eAgent::new(&cfg, &spaces, &device).unwrap();
+    let a = e2e(&cfg, &spaces, &device);
     let batch = train_batch(&a, &spaces, 4, 2, 100);
     let eval = a.evaluate(&batch);
     assert_eq!(eval.heads.len(), 1);
@@ -377,7 +383,7 @@ fn resnet_backbone_builds_and_acts() {
     cfg.encoder.backbone = hwmrl_agents::encoder::Backbone::Resnet18Trunc;
     cfg.encoder.hidden = 8;
     cfg.encoder.mlp = 16;
-    let a = PpoE2eAgent::new(&cfg, &spaces, &device).unwrap();
+    let a = e2e(&cfg, &spaces, &device);
     let (obs, _) = synthetic::step(&spaces, 1, 0);
     let act = a.act(&obs, &[true], &mut a.new_memory(1), ActMode::Greedy);
     assert_eq!(act.heads[0].action.len(), 1);

@@ -16,6 +16,7 @@
 //! ```
 
 pub mod cartpole;
+pub mod check;
 mod env;
 pub mod nav;
 mod seeding;

@@ -48,22 +48,7 @@ impl fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
-/// One out-of-range or inconsistent value found by a config's own checks.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Invalid {
-    /// Dotted path of the offending key, e.g. `trainer.clip_range`.
-    pub key: String,
-    pub message: String,
-}
-
-impl Invalid {
-    pub fn new(key: impl Into<String>, message: impl Into<String>) -> Self {
-        Invalid {
-            key: key.into(),
-            message: message.into(),
-        }
-    }
-}
+pub use hwmrl_envs::check::Invalid;
 
 /// Checks a deserialised config beyond what its types express.
 pub trait Validate {
@@ -76,6 +61,17 @@ pub struct Loaded<T> {
     pub config: T,
     /// The merged tree after `--set`, before serde defaults are filled in.
     pub resolved: Value,
+    origin: String,
+    provenance: Tree,
+}
+
+impl<T> Loaded<T> {
+    /// A problem found after loading (e.g. by building what the config describes), placed at
+    /// the file and line that set its key, as the loader's own errors are.
+    pub fn locate(&self, invalid: Invalid) -> ConfigError {
+        self.provenance
+            .error_at(&self.origin, &invalid.key, invalid.message)
+    }
 }
 
 /// Load `path`, apply its includes and then `sets` (`"a.b=v"`), deserialise
@@ -134,14 +130,18 @@ fn finish<T: DeserializeOwned + Validate>(
     for arg in sets {
         apply_set(&mut tree, arg)?;
     }
-    let config: T =
-        deserialize(&tree.value).map_err(|(key, msg)| tree.error_at(&origin, &key, msg))?;
-    config
-        .validate()
+    let resolved = Value::Mapping(tree.value.clone());
+    let config: T = from_section(&resolved)
+        .and_then(|config: T| config.validate().map(|()| config))
         .map_err(|inv| tree.error_at(&origin, &inv.key, inv.message))?;
     Ok(Loaded {
         config,
-        resolved: Value::Mapping(tree.value),
+        resolved,
+        origin,
+        provenance: Tree {
+            value: Mapping::new(),
+            provenance: tree.provenance,
+        },
     })
 }
 
@@ -170,7 +170,7 @@ impl Source {
 type Provenance = BTreeMap<String, Source>;
 
 /// A top-level map plus the provenance of every key in it.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, Clone)]
 struct Tree {
     value: Mapping,
     provenance: Provenance,
@@ -292,6 +292,14 @@ fn kind(value: &Value) -> &'static str {
         Value::Sequence(_) => "a list",
         Value::Mapping(_) => "a map",
         Value::Tagged(_) => "a tagged value",
+    }
+}
+
+/// The node at dotted `path` below `node` (map keys and list indices).
+pub fn lookup<'a>(node: &'a Value, path: &str) -> Option<&'a Value> {
+    match node {
+        Value::Mapping(map) => get(map, path),
+        _ => None,
     }
 }
 
@@ -652,30 +660,29 @@ fn slot<'a>(node: &'a mut Value, segment: &str) -> Result<(&'a mut Value, bool),
 // ---------------------------------------------------------------------------
 // Typed deserialisation
 
-/// Deserialise strictly; on failure return (dotted key, message).
-fn deserialize<T: DeserializeOwned>(root: &Mapping) -> Result<T, (String, String)> {
-    serde_path_to_error::deserialize(Value::Mapping(root.clone())).map_err(|e| {
-        let parent = path_text(e.path());
-        describe(root, parent, e.into_inner().to_string())
+/// Deserialise a config section strictly; an error names the key below the section that
+/// caused it (`nav.resolution` for an env section).
+pub fn from_section<T: DeserializeOwned>(section: &Value) -> Result<T, Invalid> {
+    let root = match section {
+        Value::Mapping(map) => map.clone(),
+        _ => Mapping::new(),
+    };
+    serde_path_to_error::deserialize(section.clone()).map_err(|e| {
+        let parent = hwmrl_envs::check::tagged::dotted(e.path());
+        let (key, message) = describe(&root, parent, e.into_inner().to_string());
+        Invalid::new(key, message)
     })
 }
 
-fn path_text(path: &serde_path_to_error::Path) -> String {
-    use serde_path_to_error::Segment;
-    let mut text = String::new();
-    for segment in path.iter() {
-        match segment {
-            Segment::Seq { index } => text = join(&text, &index.to_string()),
-            Segment::Map { key } => text = join(&text, key),
-            Segment::Enum { .. } => {}
-            Segment::Unknown => break,
-        }
-    }
-    text
-}
-
 /// Turn serde's message at `parent` into the full key it is about.
-fn describe(root: &Mapping, parent: String, message: String) -> (String, String) {
+fn describe(root: &Mapping, mut parent: String, mut message: String) -> (String, String) {
+    // Inside a tagged section the error comes as "at `path`: message" (`check::tagged`).
+    while let Some((path, rest)) = quoted_after(&message, "at ") {
+        let Some(rest) = rest.strip_prefix(": ") else {
+            break;
+        };
+        (parent, message) = (join(&parent, path), rest.to_owned());
+    }
     if let Some((field, rest)) = quoted_after(&message, "unknown field ") {
         // The path usually ends at the unknown key already.
         let at_key = parent == field || parent.ends_with(&format!(".{field}"));
@@ -714,8 +721,13 @@ fn find_key(root: &Mapping, parent: &str, field: &str) -> String {
         return direct;
     }
     let mut found = Vec::new();
-    if let Some(node) = get(root, parent) {
-        keys_named(node, parent, field, &mut found);
+    let below = if parent.is_empty() {
+        Some(Value::Mapping(root.clone()))
+    } else {
+        get(root, parent).cloned()
+    };
+    if let Some(node) = below {
+        entries_where(&node, parent, &|key, _| key == field, &mut found);
     }
     match found.as_slice() {
         [only] => only.clone(),
@@ -723,7 +735,14 @@ fn find_key(root: &Mapping, parent: &str, field: &str) -> String {
     }
 }
 
-fn keys_named(node: &Value, path: &str, field: &str, found: &mut Vec<String>) {
+/// The paths below `node` (prefixed by `path`) of every map entry for which `hit(key, value)`
+/// holds.
+fn entries_where(
+    node: &Value,
+    path: &str,
+    hit: &dyn Fn(&str, &Value) -> bool,
+    found: &mut Vec<String>,
+) {
     let children: Vec<(String, &Value)> = match node {
         Value::Mapping(map) => map.iter().map(|(k, v)| (key_text(k), v)).collect(),
         Value::Sequence(items) => items
@@ -735,22 +754,34 @@ fn keys_named(node: &Value, path: &str, field: &str, found: &mut Vec<String>) {
     };
     for (segment, child) in children {
         let child_path = join(path, &segment);
-        if segment == field && node.is_mapping() {
+        if node.is_mapping() && hit(&segment, child) {
             found.push(child_path.clone());
         }
-        keys_named(child, &child_path, field, found);
+        entries_where(child, &child_path, hit, found);
     }
 }
 
-/// For an unknown variant of an internally tagged enum at `parent`, the key
-/// holding the tag: the unique child whose value is the variant name.
+/// For an unknown variant reported at `parent`, the key holding it: the unique child whose
+/// value is the variant name, else the unique such key further below (serde loses the path
+/// inside internally tagged enums, as for unknown keys).
 fn tag_key(root: &Mapping, parent: &str, variant: &str) -> Option<String> {
-    let Some(Value::Mapping(map)) = get(root, parent) else {
+    let node = if parent.is_empty() {
+        Value::Mapping(root.clone())
+    } else {
+        get(root, parent)?.clone()
+    };
+    let Value::Mapping(map) = &node else {
         return None;
     };
     let mut tags = map.iter().filter(|(_, v)| v.as_str() == Some(variant));
-    match (tags.next(), tags.next()) {
-        (Some((k, _)), None) => Some(key_text(k)),
+    if let (Some((k, _)), None) = (tags.next(), tags.next()) {
+        return Some(key_text(k));
+    }
+    let mut found = Vec::new();
+    let holds = |_: &str, v: &Value| v.as_str() == Some(variant);
+    entries_where(&node, "", &holds, &mut found);
+    match found.as_slice() {
+        [only] => Some(only.clone()),
         _ => None,
     }
 }

@@ -7,6 +7,8 @@ use hwmrl_agents::AgentConfig;
 use hwmrl_envs::nav::NavConfig;
 use serde::{Deserialize, Serialize};
 
+use hwmrl_envs::check::{at_least_one, check, non_negative, positive, tagged, unit, within};
+
 use super::loader::{Invalid, Validate};
 
 /// A whole experiment.
@@ -25,32 +27,105 @@ pub struct Experiment {
     pub logging: LoggingConfig,
 }
 
-/// Which environment, how many copies, on how many threads.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct EnvConfig {
-    /// `CartPole-v1` or `nav`.
-    pub id: String,
-    pub num_envs: usize,
-    /// Worker threads stepping the envs; 0 = one per core.
-    pub threads: usize,
-    /// Settings of CartPole (only with `id: CartPole-v1`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub cartpole: Option<CartPoleConfig>,
-    /// Settings of the navigation world (only with `id: nav`): `hwmrl_envs::nav::NavConfig`
-    /// documents every key (scene family and split, resolution, obstacles, rewards, labels).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub nav: Option<NavConfig>,
+/// Which environment, how many copies, on how many threads. `id` picks the env, as `name`
+/// picks the agent; each env's own settings sit under a key of their own (`cartpole`, `nav`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "id")]
+pub enum EnvConfig {
+    #[serde(rename = "CartPole-v1")]
+    CartPole(CartPoleEnv),
+    /// The navigation world.
+    #[serde(rename = "nav")]
+    Nav(NavEnv),
+}
+
+impl<'de> Deserialize<'de> for EnvConfig {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let (id, rest) = tagged::split(deserializer, "id", &["CartPole-v1", "nav"])?;
+        match id.as_str() {
+            "CartPole-v1" => tagged::variant(rest).map(EnvConfig::CartPole),
+            _ => tagged::variant(rest).map(EnvConfig::Nav),
+        }
+    }
 }
 
 impl Default for EnvConfig {
     fn default() -> Self {
+        EnvConfig::CartPole(CartPoleEnv::default())
+    }
+}
+
+/// Most env copies a config may ask for (each holds a world and its buffers).
+pub const MAX_ENVS: usize = 1024;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CartPoleEnv {
+    pub num_envs: usize,
+    /// Worker threads stepping the envs; 0 = one per core.
+    pub threads: usize,
+    pub cartpole: CartPoleConfig,
+}
+
+impl Default for CartPoleEnv {
+    fn default() -> Self {
         Self {
-            id: "CartPole-v1".into(),
             num_envs: 8,
             threads: 1,
-            cartpole: None,
-            nav: None,
+            cartpole: CartPoleConfig::default(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NavEnv {
+    pub num_envs: usize,
+    /// Worker threads stepping the envs; 0 = one per core.
+    pub threads: usize,
+    /// `hwmrl_envs::nav::NavConfig` documents every key (scene family and split, resolution,
+    /// obstacles, rewards, labels).
+    pub nav: NavConfig,
+}
+
+impl Default for NavEnv {
+    fn default() -> Self {
+        Self {
+            num_envs: 8,
+            threads: 1,
+            nav: NavConfig::default(),
+        }
+    }
+}
+
+impl EnvConfig {
+    /// The `id` this env is picked by.
+    pub fn id(&self) -> &'static str {
+        match self {
+            EnvConfig::CartPole(_) => "CartPole-v1",
+            EnvConfig::Nav(_) => "nav",
+        }
+    }
+
+    pub fn num_envs(&self) -> usize {
+        match self {
+            EnvConfig::CartPole(c) => c.num_envs,
+            EnvConfig::Nav(c) => c.num_envs,
+        }
+    }
+
+    pub fn threads(&self) -> usize {
+        match self {
+            EnvConfig::CartPole(c) => c.threads,
+            EnvConfig::Nav(c) => c.threads,
+        }
+    }
+
+    /// The navigation world's settings, when this is the navigation env.
+    pub fn nav(&self) -> Option<&NavConfig> {
+        match self {
+            EnvConfig::Nav(c) => Some(&c.nav),
+            EnvConfig::CartPole(_) => None,
         }
     }
 }
@@ -235,98 +310,81 @@ pub enum Progress {
     Lines,
 }
 
-fn check(ok: bool, key: &str, message: impl FnOnce() -> String) -> Result<(), Invalid> {
-    if ok {
-        Ok(())
-    } else {
-        Err(Invalid {
-            key: key.to_string(),
-            message: message(),
-        })
+impl Validate for TrainerConfig {
+    fn validate(&self) -> Result<(), Invalid> {
+        self.check().map_err(|e| e.under("trainer"))
     }
 }
 
-fn positive(key: &str, v: f64) -> Result<(), Invalid> {
-    check(v > 0.0 && v.is_finite(), key, || {
-        format!("must be > 0, got {v}")
-    })
-}
-
-fn unit(key: &str, v: f64) -> Result<(), Invalid> {
-    check((0.0..=1.0).contains(&v), key, || {
-        format!("must be in [0, 1], got {v}")
-    })
-}
-
-fn non_negative(key: &str, v: f64) -> Result<(), Invalid> {
-    check(v >= 0.0 && v.is_finite(), key, || {
-        format!("must be >= 0, got {v}")
-    })
-}
-
-fn at_least_one(key: &str, v: usize) -> Result<(), Invalid> {
-    check(v >= 1, key, || format!("must be >= 1, got {v}"))
-}
-
-impl Validate for TrainerConfig {
-    fn validate(&self) -> Result<(), Invalid> {
-        check(self.total_steps >= 1, "trainer.total_steps", || {
+impl TrainerConfig {
+    /// Range checks; keys relative to the `trainer` section.
+    fn check(&self) -> Result<(), Invalid> {
+        check(self.total_steps >= 1, "total_steps", || {
             "must be >= 1, got 0".into()
         })?;
-        at_least_one("trainer.n_steps", self.n_steps)?;
-        at_least_one("trainer.batch_size", self.batch_size)?;
-        at_least_one("trainer.n_epochs", self.n_epochs)?;
-        unit("trainer.gamma", self.gamma)?;
-        unit("trainer.gae_lambda", self.gae_lambda)?;
-        positive("trainer.learning_rate", self.learning_rate)?;
-        positive("trainer.clip_range", self.clip_range)?;
+        within("n_steps", self.n_steps, 1, 1 << 20)?;
+        within("batch_size", self.batch_size, 1, 1 << 20)?;
+        within("n_epochs", self.n_epochs, 1, 1000)?;
+        unit("gamma", self.gamma)?;
+        unit("gae_lambda", self.gae_lambda)?;
+        positive("learning_rate", self.learning_rate)?;
+        positive("clip_range", self.clip_range)?;
         if let Some(c) = self.clip_range_vf {
-            positive("trainer.clip_range_vf", c)?;
+            positive("clip_range_vf", c)?;
         }
-        non_negative("trainer.ent_coef", self.ent_coef)?;
-        non_negative("trainer.vf_coef", self.vf_coef)?;
-        positive("trainer.max_grad_norm", self.max_grad_norm)?;
+        non_negative("ent_coef", self.ent_coef)?;
+        non_negative("vf_coef", self.vf_coef)?;
+        positive("max_grad_norm", self.max_grad_norm)?;
         if let Some(k) = self.target_kl {
-            positive("trainer.target_kl", k)?;
+            positive("target_kl", k)?;
         }
-        positive("trainer.adam_eps", self.adam_eps)?;
+        positive("adam_eps", self.adam_eps)?;
         if let Some(l) = self.seq_len {
-            at_least_one("trainer.seq_len", l)?;
-            check(self.n_steps % l == 0, "trainer.seq_len", || {
+            at_least_one("seq_len", l)?;
+            check(self.n_steps % l == 0, "seq_len", || {
                 format!("must divide trainer.n_steps ({}), got {l}", self.n_steps)
             })?;
         }
-        at_least_one("trainer.checkpoint_every", self.checkpoint_every)?;
-        at_least_one("trainer.keep_checkpoints", self.keep_checkpoints)?;
-        at_least_one("trainer.stats_window", self.stats_window)
+        at_least_one("checkpoint_every", self.checkpoint_every)?;
+        at_least_one("keep_checkpoints", self.keep_checkpoints)?;
+        within("stats_window", self.stats_window, 1, 1 << 20)
     }
 }
 
-impl Validate for EnvConfig {
-    fn validate(&self) -> Result<(), Invalid> {
-        at_least_one("env.num_envs", self.num_envs)?;
-        match self.id.as_str() {
-            "CartPole-v1" => check(self.nav.is_none(), "env.nav", || {
-                "given, but env.id is CartPole-v1".into()
-            }),
-            "nav" => check(self.cartpole.is_none(), "env.cartpole", || {
-                "given, but env.id is nav".into()
-            }),
-            other => Err(Invalid {
-                key: "env.id".into(),
-                message: format!("unknown env `{other}` (known: CartPole-v1, nav)"),
-            }),
+impl EnvConfig {
+    /// Range checks; keys relative to the `env` section.
+    pub fn check(&self) -> Result<(), Invalid> {
+        within("num_envs", self.num_envs(), 1, MAX_ENVS)?;
+        within("threads", self.threads(), 0, 256)?;
+        match self {
+            EnvConfig::CartPole(_) => Ok(()),
+            EnvConfig::Nav(c) => c
+                .nav
+                .validate()
+                .map_err(|(key, message)| Invalid::new(key, message).under("nav")),
         }
     }
 }
 
 impl Validate for Experiment {
     fn validate(&self) -> Result<(), Invalid> {
-        self.env.validate()?;
+        self.env.check().map_err(|e| e.under("env"))?;
+        self.agent.validate().map_err(|e| e.under("agent"))?;
         self.trainer.validate()?;
         check(self.logging.log_every >= 1, "logging.log_every", || {
             "must be >= 1, got 0".into()
         })?;
+        self.check_loss_weights()?;
+        for (i, stage) in self.curriculum.stages.iter().enumerate() {
+            stage.check(i, self.curriculum.stages.len())?;
+            crate::curriculum::stage_env(&self.env, &self.curriculum, i)?;
+        }
+        Ok(())
+    }
+}
+
+impl Experiment {
+    fn check_loss_weights(&self) -> Result<(), Invalid> {
         let known = self.agent.aux_loss_names();
         for (name, &w) in &self.loss_weights {
             let key = format!("loss_weights.{name}");
@@ -339,35 +397,43 @@ impl Validate for Experiment {
             })?;
             non_negative(&key, w)?;
         }
-        for (i, stage) in self.curriculum.stages.iter().enumerate() {
-            for fixed in ["id", "num_envs"] {
-                let key = format!("curriculum.stages.{i}.env.{fixed}");
-                check(stage.env.get(fixed).is_none(), &key, || {
-                    "is fixed for the whole run; a stage may change env settings only".into()
-                })?;
-            }
-            let key = format!("curriculum.stages.{i}.until");
-            match &stage.until {
-                Some(until) => {
-                    let rule = until.rule().ok_or_else(|| Invalid {
-                        key: key.clone(),
-                        message: "give exactly one of env_steps, success_rate, mean_return".into(),
-                    })?;
-                    match rule {
-                        Rule::EnvSteps(n) => check(n >= 1, &format!("{key}.env_steps"), || {
-                            "must be >= 1, got 0".into()
-                        })?,
-                        Rule::SuccessRate(t) => unit(&format!("{key}.success_rate"), t)?,
-                        Rule::MeanReturn(_) => {}
-                    }
-                    at_least_one(&format!("{key}.window"), until.window)?;
-                }
-                None => check(i + 1 == self.curriculum.stages.len(), &key, || {
-                    "only the last stage may omit `until`".into()
-                })?,
-            }
-        }
         Ok(())
+    }
+}
+
+impl Stage {
+    /// The stage's own keys: what it may override and its rule (stage `index` of `count`).
+    fn check(&self, index: usize, count: usize) -> Result<(), Invalid> {
+        let at = format!("curriculum.stages.{index}");
+        for fixed in ["id", "num_envs"] {
+            check(
+                self.env.get(fixed).is_none(),
+                &format!("{at}.env.{fixed}"),
+                || "is fixed for the whole run; a stage may change env settings only".into(),
+            )?;
+        }
+        let key = format!("{at}.until");
+        let Some(until) = &self.until else {
+            return check(index + 1 == count, &key, || {
+                "only the last stage may omit `until`".into()
+            });
+        };
+        let rule = until.rule().ok_or_else(|| {
+            Invalid::new(
+                &key,
+                "give exactly one of env_steps, success_rate, mean_return",
+            )
+        })?;
+        match rule {
+            Rule::EnvSteps(n) => check(n >= 1, &format!("{key}.env_steps"), || {
+                "must be >= 1, got 0".into()
+            })?,
+            Rule::SuccessRate(t) => unit(&format!("{key}.success_rate"), t)?,
+            Rule::MeanReturn(t) => check(t.is_finite(), &format!("{key}.mean_return"), || {
+                format!("must be finite, got {t}")
+            })?,
+        }
+        within(&format!("{key}.window"), until.window, 1, 1 << 20)
     }
 }
 

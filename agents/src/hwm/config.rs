@@ -2,7 +2,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use hwmrl_envs::check::{check, in_range, non_negative, positive, unit, within, Invalid};
+
 use crate::encoder::EncoderConfig;
+use crate::mlp::MAX_WIDTH;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -88,5 +91,40 @@ impl HwmConfig {
             names.push("latent");
         }
         names
+    }
+
+    /// Range checks and cross-checks; keys relative to the `agent` section.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        self.encoder.validate().map_err(|e| e.under("encoder"))?;
+        within("num_categories", self.num_categories, 1, 256)?;
+        within("sem_grid", self.sem_grid, 1, 64)?;
+        // The goal node and the node the robot stands on exist from the first step.
+        within("max_nodes", self.max_nodes, 2, 1024)?;
+        positive("d_node", self.d_node.into())?;
+        positive("reach_radius", self.reach_radius.into())?;
+        within("gat_hidden", self.gat_hidden, 1, MAX_WIDTH)?;
+        within("gat_out", self.gat_out, 1, MAX_WIDTH)?;
+        within("history", self.history, 1, 64)?;
+        within("horizon", self.horizon, 1, 64)?;
+        within("local_hidden", self.local_hidden, 1, MAX_WIDTH)?;
+        non_negative("tau_d", self.tau_d.into())?;
+        within("high_period", self.high_period, 1, 10_000)?;
+        unit("blocked_below", self.blocked_below.into())?;
+        for (name, range, start) in [
+            ("alpha", self.alpha_range, self.alpha0),
+            ("beta", self.beta_range, self.beta0),
+        ] {
+            let [lo, hi] = range.map(f64::from);
+            let key = format!("{name}_range");
+            non_negative(&format!("{key}.0"), lo)?;
+            in_range(&format!("{key}.1"), hi, lo, 1e6)?;
+            in_range(&format!("{name}0"), start.into(), lo, hi)?;
+        }
+        non_negative("eta", self.eta.into())?;
+        check(
+            self.error_rate > 0.0 && self.error_rate <= 1.0,
+            "error_rate",
+            || format!("must be in (0, 1], got {}", self.error_rate),
+        )
     }
 }

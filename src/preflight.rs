@@ -1,0 +1,61 @@
+//! Before anything runs: load and validate an experiment, then build what it describes — an env
+//! for every curriculum stage and the agent on the env's spaces — so that what only
+//! construction finds (an obstacle count a scene cannot hold, an agent that does not fit the
+//! env, a stage that changes the observations the agent was built for) is a located config
+//! error like the loader's, and no command has written anything yet. `train`, `eval`, `replay`
+//! and `config` all load through [`load`].
+
+use std::path::Path;
+
+use burn::prelude::*;
+use hwmrl_agents::{Agent, Spaces, WithAgent};
+use hwmrl_envs::check::Invalid;
+
+use crate::config::{self, ConfigError, EnvConfig, Experiment, Loaded};
+use crate::curriculum::stage_env;
+use crate::env_factory::make_env;
+
+/// Load `path` with `sets`, validate it, and build its envs and agent once.
+pub fn load(path: &Path, sets: &[String]) -> Result<Loaded<Experiment>, ConfigError> {
+    let loaded: Loaded<Experiment> = config::load(path, sets)?;
+    check(&loaded.config).map_err(|e| loaded.locate(e))?;
+    Ok(loaded)
+}
+
+/// Build one env of every stage and the agent; an error's key is the config key to blame.
+pub fn check(exp: &Experiment) -> Result<(), Invalid> {
+    let base = spaces_of(&exp.env).map_err(|e| e.under("env"))?;
+    for i in 0..exp.curriculum.stages.len() {
+        let env = stage_env(&exp.env, &exp.curriculum, i)?;
+        let key = format!("curriculum.stages.{i}.env");
+        let spaces = spaces_of(&env).map_err(|e| e.under(&key))?;
+        if spaces != base {
+            return Err(Invalid::new(
+                key,
+                "changes the observation, action or info spaces, which the agent is built for \
+                 once (a stage may not change e.g. the resolution or the observation toggles)",
+            ));
+        }
+    }
+    exp.agent
+        .build(&base, &Device::flex(), None, Discard)
+        .map_err(|e| Invalid::new("agent.name", e.to_string()))
+}
+
+/// The spaces of one env built from `cfg`; the error's key is relative to the env section.
+fn spaces_of(cfg: &EnvConfig) -> Result<Spaces, Invalid> {
+    let env = make_env(cfg).map_err(|e| Invalid::new(e.key(), e.to_string()))?;
+    Ok(Spaces {
+        obs: env.observation_space().clone(),
+        action: env.action_space().clone(),
+        info: env.info_space().clone(),
+    })
+}
+
+/// Builds the agent and drops it.
+struct Discard;
+
+impl WithAgent for Discard {
+    type Output = ();
+    fn run<A: Agent>(self, _agent: A) {}
+}
