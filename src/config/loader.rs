@@ -34,15 +34,17 @@ pub struct ConfigError {
 }
 
 impl fmt::Display for ConfigError {
+    /// One line, whatever the input: line breaks in a `--set` argument or a message show as `\n`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.origin)?;
+        let one_line = |text: &str| text.replace('\r', "\\r").replace('\n', "\\n");
+        f.write_str(&one_line(&self.origin))?;
         if let Some(line) = self.line {
             write!(f, ":{line}")?;
         }
         if let Some(key) = &self.key {
-            write!(f, ": {key}")?;
+            write!(f, ": {}", one_line(key))?;
         }
-        write!(f, ": {}", self.message)
+        write!(f, ": {}", one_line(&self.message))
     }
 }
 
@@ -199,12 +201,12 @@ impl Tree {
         }
     }
 
-    /// An error about `key`, placed where it (or an ancestor) was set, else
-    /// at the top file with no line.
+    /// An error about `key`, placed where it (or an ancestor) was set, else at the top
+    /// file's first line (a key no file names, e.g. a tagged YAML key).
     fn error_at(&self, top: &str, key: &str, message: String) -> ConfigError {
         let fallback = Source {
             origin: top.to_owned(),
-            line: None,
+            line: Some(1),
         };
         self.locate(key)
             .unwrap_or(&fallback)
@@ -384,7 +386,7 @@ fn parse_file(origin: &str, text: &str) -> Result<Tree, ConfigError> {
         other => {
             return Err(ConfigError {
                 origin: origin.to_owned(),
-                line: lines.root,
+                line: lines.root.or(Some(1)),
                 key: None,
                 message: format!("the top level must be a map of keys, got {}", kind(&other)),
             })
@@ -412,7 +414,7 @@ fn syntax_error(origin: &str, error: &serde_yaml::Error, lines: &Lines) -> Confi
         let at = format!(" at line {} column {}", loc.line(), loc.column());
         message = message.replacen(&at, "", 1);
     }
-    let mut line = location.map(|l| l.line());
+    let mut line = location.map(|l| l.line()).or(lines.stop).or(Some(1));
     let mut key = None;
     // serde_yaml places a duplicate key at its map; point at the repeat.
     if let (Some(start), Some((path, at))) = (message.find("duplicate entry"), &lines.duplicate) {
@@ -476,6 +478,9 @@ struct Lines {
     keys: BTreeMap<String, usize>,
     /// The first key path that repeats, at its second line.
     duplicate: Option<(String, usize)>,
+    /// Where a second document starts, or where saphyr stopped on a syntax error: the line
+    /// for errors serde_yaml reports without one.
+    stop: Option<usize>,
 }
 
 impl Lines {
@@ -541,7 +546,13 @@ fn scan_lines(text: &str) -> Lines {
     let mut lines = Lines::default();
     let mut stack: Vec<Frame> = Vec::new();
     for event in Parser::new_from_str(text) {
-        let Ok((event, span)) = event else { break };
+        let (event, span) = match event {
+            Ok(event) => event,
+            Err(e) => {
+                lines.stop = Some(e.marker().line());
+                break;
+            }
+        };
         let line = span.start.line();
         match &event {
             Event::Scalar(..)
@@ -550,7 +561,10 @@ fn scan_lines(text: &str) -> Lines {
             | Event::SequenceStart(..) => {
                 let path = match stack.last_mut() {
                     Some(frame) => frame.child(&event, line, &mut lines),
-                    None if lines.root.is_some() => break, // a second document
+                    None if lines.root.is_some() => {
+                        lines.stop = Some(line); // a second document
+                        break;
+                    }
                     None => {
                         lines.root = Some(line);
                         Some(String::new())
