@@ -3,13 +3,16 @@
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::optim::GradientsParams;
 use burn::prelude::*;
-use hwmrl_agents::hwm::synthetic::{self, rollout, train_batch};
 use hwmrl_agents::hwm::{read_jsonl, write_jsonl, HwmAgent, HwmConfig};
 use hwmrl_agents::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use hwmrl_agents::tensor::to_vec;
 use hwmrl_agents::{ActMode, Agent, AgentConfig, Evaluation, Memory, Spaces};
 use hwmrl_envs::Buffer;
 use rand::SeedableRng;
+
+#[path = "support/synthetic.rs"]
+mod synthetic;
+use synthetic::{rollout, train_batch};
 
 const SIDE: usize = 32;
 

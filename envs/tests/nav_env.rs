@@ -1,6 +1,7 @@
 //! The navigation env through the public API: spaces, episodes, determinism over thread
 //! counts, success / failure, curriculum changes.
 
+use hwmrl_envs::nav::planner::reachable_many;
 use hwmrl_envs::nav::scene::Family;
 use hwmrl_envs::nav::{NavConfig, NavEnv, ObstacleConfig, ObstaclePreset};
 use hwmrl_envs::{Action, Actions, Buffer, DType, Env, ObsBatch, VecEnv};
@@ -73,13 +74,16 @@ fn every_sampled_episode_is_reachable_within_range() {
                     g.is_finite() && g >= c.geodesic_min - 0.1 && g <= c.geodesic_max + 0.2,
                     "{family:?} {seed}: {g}"
                 );
-                assert!(hwmrl_envs::nav::reachable(
+                let mut reached = [0.0];
+                reachable_many(
                     &w.grid,
                     ep.spec.start,
-                    ep.spec.goal,
+                    &[ep.spec.goal],
                     g + 0.5,
-                    false
-                ));
+                    false,
+                    &mut reached,
+                );
+                assert_eq!(reached, [1.0], "{family:?} {seed}");
                 env.try_reset(None, &mut obs.row_mut(0)).unwrap();
             }
         }

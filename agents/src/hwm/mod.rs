@@ -16,7 +16,6 @@ pub mod losses;
 pub mod memory;
 pub mod policy;
 pub mod safety;
-pub mod synthetic;
 pub mod trace;
 
 pub use agent::{HwmAgent, HwmError};

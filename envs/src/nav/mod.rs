@@ -50,7 +50,7 @@ pub use config::{
 };
 pub use error::NavError;
 pub use labels::risk_labels;
-pub use planner::{reachable, NavGrid};
+pub use planner::NavGrid;
 pub use scene::{Category, Family, Scene, Split};
 pub use tools::render_to_dir;
 

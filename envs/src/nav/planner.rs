@@ -6,7 +6,8 @@
 //!
 //! The searches run on flat per-cell arrays ([`NavGrid::search`]): the `pathfinding` crate's
 //! generic Dijkstra / A* key their nodes by hash map, which made them most of an episode reset
-//! and of the per-step reach labels. `pathfinding` stays as the reference the tests compare with.
+//! and of the per-step reach labels. `pathfinding` stays, as a dev-dependency, the reference the
+//! tests compare with.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -416,33 +417,6 @@ impl DistanceField {
     }
 }
 
-/// Whether `to` can be reached from `from` by a grid path of length <= `budget` (m), on the
-/// static grid or also avoiding the moving obstacles last passed to [`NavGrid::set_obstacles`].
-/// One A* by `pathfinding`, the independent reference for [`reachable_many`].
-pub fn reachable(grid: &NavGrid, from: Vec2, to: Vec2, budget: f32, with_obstacles: bool) -> bool {
-    let (Some(s), Some(t)) = (grid.snap(from, false), grid.cell(to)) else {
-        return false;
-    };
-    if !grid.is_free(t, with_obstacles) {
-        return false;
-    }
-    let limit = (budget * 1000.0).round() as u32;
-    // Only cells inside the ellipse |from-c| + |c-to| <= budget can be on such a path.
-    let slack = budget + 2.0 * grid.res;
-    let found = pathfinding::prelude::astar(
-        &s,
-        |&i| {
-            grid.successors(i, with_obstacles).filter(move |&(j, _)| {
-                let c = grid.center(j);
-                c.distance(from) + c.distance(to) <= slack
-            })
-        },
-        |&i| grid.heuristic(i, t),
-        |&i| i == t,
-    );
-    found.is_some_and(|(_, cost)| cost <= limit)
-}
-
 /// Reachability of `targets` from `from` within `budget` metres, with one bounded Dijkstra.
 /// It reaches only cells from which a target not yet found could still be within budget (by
 /// the straight-line bound), so it stops short of the full budget disc.
@@ -505,6 +479,33 @@ pub fn reachable_many(
 mod tests {
     use super::*;
     use crate::nav::scene::{Family, Scene, Wall};
+
+    /// Whether `to` can be reached from `from` by a grid path of length <= `budget` (m), on the
+    /// static grid or also avoiding the moving obstacles last passed to [`NavGrid::set_obstacles`].
+    /// One A* by `pathfinding`, the independent reference for [`reachable_many`].
+    fn reachable(grid: &NavGrid, from: Vec2, to: Vec2, budget: f32, with_obstacles: bool) -> bool {
+        let (Some(s), Some(t)) = (grid.snap(from, false), grid.cell(to)) else {
+            return false;
+        };
+        if !grid.is_free(t, with_obstacles) {
+            return false;
+        }
+        let limit = (budget * 1000.0).round() as u32;
+        // Only cells inside the ellipse |from-c| + |c-to| <= budget can be on such a path.
+        let slack = budget + 2.0 * grid.res;
+        let found = pathfinding::prelude::astar(
+            &s,
+            |&i| {
+                grid.successors(i, with_obstacles).filter(move |&(j, _)| {
+                    let c = grid.center(j);
+                    c.distance(from) + c.distance(to) <= slack
+                })
+            },
+            |&i| grid.heuristic(i, t),
+            |&i| i == t,
+        );
+        found.is_some_and(|(_, cost)| cost <= limit)
+    }
 
     /// A 6 × 4 m room split by a wall at x = 3 with a gap at y ∈ `[3, 4]`.
     pub fn two_rooms() -> Scene {

@@ -1,11 +1,11 @@
-//! A tiny synthetic navigation rollout with the nav env's field names, for tests and examples:
+//! A tiny synthetic navigation rollout with the nav env's field names, for the agent tests:
 //! the robot drives straight along x; every 7th step is a moving-obstacle contact.
 
 use hwmrl_envs::{gather_rows, ActionSpace, Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
 use rand::SeedableRng;
 
-use crate::agent::{ActMode, Agent, RolloutView, TrainBatch};
-use crate::spaces::Spaces;
+use hwmrl_agents::agent::{ActMode, Agent, RolloutView, TrainBatch};
+use hwmrl_agents::Spaces;
 
 pub fn spaces(side: usize) -> Spaces {
     let f = |n: &str, s: &[usize], d| FieldSpec::new(n, s, d);
@@ -189,7 +189,7 @@ pub fn rollout<A: Agent>(
     (batch, log_probs)
 }
 
-/// A seeded RNG from `rand` itself (rand_chacha is only a dev-dependency).
+/// A seeded RNG from `rand` itself: the generator the tests' expected values were drawn with.
 fn rand_chacha_free_rng() -> rand::rngs::StdRng {
     rand::rngs::StdRng::seed_from_u64(7)
 }
