@@ -1,8 +1,8 @@
 //! Build the vectorised env an experiment's `env` section describes.
 
 use hwmrl_envs::cartpole::CartPole;
-use hwmrl_envs::nav::NavEnv;
-use hwmrl_envs::{Env, VecEnv};
+use hwmrl_envs::nav::{NavEnv, NavError};
+use hwmrl_envs::{Env, VecEnv, VecEnvError};
 
 use crate::config::EnvConfig;
 
@@ -11,7 +11,9 @@ pub enum EnvBuildError {
     #[error("env.id: unknown env `{0}`")]
     Unknown(String),
     #[error("env.nav: {0}")]
-    Nav(String),
+    Nav(#[from] NavError),
+    #[error("env: {0}")]
+    VecEnv(#[from] VecEnvError),
 }
 
 /// One env as configured.
@@ -21,8 +23,7 @@ pub fn make_env(cfg: &EnvConfig) -> Result<Box<dyn Env>, EnvBuildError> {
             cfg.cartpole.clone().unwrap_or_default().mask_velocity,
         ))),
         "nav" => {
-            let nav = NavEnv::new(&cfg.nav.clone().unwrap_or_default())
-                .map_err(|e| EnvBuildError::Nav(e.to_string()))?;
+            let nav = NavEnv::new(&cfg.nav.clone().unwrap_or_default())?;
             Ok(Box::new(nav))
         }
         other => Err(EnvBuildError::Unknown(other.to_string())),
@@ -34,5 +35,5 @@ pub fn make_vec_env(cfg: &EnvConfig) -> Result<VecEnv, EnvBuildError> {
     let envs = (0..cfg.num_envs)
         .map(|_| make_env(cfg))
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(VecEnv::new(envs, cfg.threads))
+    Ok(VecEnv::new(envs, cfg.threads)?)
 }

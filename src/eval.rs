@@ -91,7 +91,7 @@ pub fn evaluate(
 ) -> Result<EvalReport, TrainError> {
     let ckpt = checkpoint::latest(run_dir)?;
     let mut venv = make_vec_env(env)?;
-    venv.reset(opts.seed);
+    venv.reset(opts.seed)?;
     let spaces = Spaces {
         obs: venv.observation_space().clone(),
         action: venv.action_space().clone(),
@@ -198,7 +198,7 @@ impl WithAgent for Episodes<'_> {
                     }
                 }
             }
-            self.venv.step(&act.env_actions);
+            self.venv.step(&act.env_actions)?;
             for ep in self.venv.finished() {
                 if counts[ep.env] < targets[ep.env] {
                     counts[ep.env] += 1;

@@ -38,7 +38,7 @@ pub fn replay(
     out: &Path,
 ) -> Result<ReplayReport, TrainError> {
     let ckpt = checkpoint::latest(run_dir)?;
-    let env = NavEnv::new(nav).map_err(|e| EnvBuildError::Nav(e.to_string()))?;
+    let env = NavEnv::new(nav).map_err(EnvBuildError::Nav)?;
     let spaces = Spaces {
         obs: env.observation_space().clone(),
         action: env.action_space().clone(),
@@ -73,7 +73,9 @@ impl WithAgent for Episode<'_> {
         memory.set_tracing(true);
         let mut obs = ObsBatch::zeros(self.env.observation_space(), 1);
         let mut info = ObsBatch::zeros(self.env.info_space(), 1);
-        self.env.reset(Some(self.seed), &mut obs.row_mut(0));
+        self.env
+            .try_reset(Some(self.seed), &mut obs.row_mut(0))
+            .map_err(EnvBuildError::Nav)?;
         let mut trace: Vec<TraceStep> = Vec::new();
         let mut start = true;
         let success = loop {

@@ -29,6 +29,8 @@ pub enum TrainError {
     #[error(transparent)]
     Env(#[from] EnvBuildError),
     #[error(transparent)]
+    VecEnv(#[from] hwmrl_envs::VecEnvError),
+    #[error(transparent)]
     Agent(#[from] hwmrl_agents::BuildError),
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
@@ -180,17 +182,17 @@ impl<'a, A: Agent> Trainer<'a, A> {
             optim = checkpoint::load_optim(&ckpt, optim)?;
             let mut state: TrainerState = checkpoint::load_state(&ckpt)?;
             match &state.env {
-                Some(snap) => venv.restore(snap).map_err(TrainError::Resume)?,
+                Some(snap) => venv.restore(snap)?,
                 // Envs without snapshots start fresh episodes.
                 None => {
-                    venv.reset(rand::RngCore::next_u64(&mut state.rng));
+                    venv.reset(rand::RngCore::next_u64(&mut state.rng))?;
                     state.episode_start = vec![true; n];
                 }
             }
             memory.restore(&state.memory).map_err(TrainError::Resume)?;
             (model, state, Some(ckpt))
         } else {
-            venv.reset(exp.seed);
+            venv.reset(exp.seed)?;
             let state = TrainerState {
                 update: 0,
                 env_steps: 0,
@@ -243,7 +245,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
         while self.state.update < last {
             self.apply_pending_stage()?;
             let rollout_start = Instant::now();
-            let (rollout, mut rollout_scalars) = self.collect_rollout();
+            let (rollout, mut rollout_scalars) = self.collect_rollout()?;
             let rollout_s = rollout_start.elapsed().as_secs_f64();
             let update_start = Instant::now();
             let progress_done = (self.state.env_steps as f64 / cfg.total_steps as f64).min(1.0);
@@ -318,7 +320,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
 
     /// Run the policy for `n_steps` in every env; returns the rollout and rollout scalars
     /// (agent diagnostics averaged over the rollout, curriculum changes).
-    fn collect_rollout(&mut self) -> (Rollout, BTreeMap<String, f64>) {
+    fn collect_rollout(&mut self) -> Result<(Rollout, BTreeMap<String, f64>), TrainError> {
         let cfg = &self.exp.trainer;
         let gamma = cfg.gamma as f32;
         let policy = self.model.valid();
@@ -341,7 +343,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             }
             // The envs overwrite their observation buffer: keep the one acted on.
             let obs = self.venv.obs().clone();
-            self.venv.step(&act.env_actions);
+            self.venv.step(&act.env_actions)?;
             rollout.push(obs, starts, act, self.venv.info(), self.venv.rewards());
 
             let truncated: Vec<usize> = (0..n)
@@ -371,7 +373,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
         for (k, (sum, count)) in diagnostics {
             scalars.insert(format!("rollout/{k}"), sum / count.max(1) as f64);
         }
-        (rollout, scalars)
+        Ok((rollout, scalars))
     }
 
     fn observe_episodes(
@@ -415,7 +417,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             stage_env(&self.exp.env, &self.exp.curriculum, stage).map_err(TrainError::Resume)?;
         self.venv = make_vec_env(&env_cfg)?;
         self.venv
-            .reset(hwmrl_envs::splitmix64(self.exp.seed ^ stage as u64));
+            .reset(hwmrl_envs::splitmix64(self.exp.seed ^ stage as u64))?;
         self.state.episode_start = vec![true; self.venv.num_envs()];
         Ok(())
     }

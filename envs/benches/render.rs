@@ -46,7 +46,7 @@ fn step(c: &mut Criterion) {
                     &mut info.row_mut(0),
                 );
                 if s.done() {
-                    env.reset(None, &mut obs.row_mut(0));
+                    env.reset(None, &mut obs.row_mut(0)).unwrap();
                 }
             },
             BatchSize::SmallInput,

@@ -13,8 +13,9 @@ fn vec_cartpole(c: &mut Criterion) {
             .map(|_| Box::new(CartPole::default()) as Box<dyn Env>)
             .collect(),
         1,
-    );
-    venv.reset(0);
+    )
+    .unwrap();
+    venv.reset(0).unwrap();
     let actions = [
         Actions::Discrete(vec![0, 1, 0, 1, 1, 0, 1, 0]),
         Actions::Discrete(vec![1, 0, 1, 0, 0, 1, 0, 1]),
@@ -23,7 +24,7 @@ fn vec_cartpole(c: &mut Criterion) {
     group.bench_function("8 envs, 1 thread", |b| {
         b.iter(|| {
             i ^= 1;
-            venv.step(&actions[i]);
+            venv.step(&actions[i]).unwrap();
         })
     });
     group.finish();

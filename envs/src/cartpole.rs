@@ -4,7 +4,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::env::{Action, Env, Step};
+use crate::env::{Action, Env, EnvError, SnapshotError, Step};
 use crate::space::{ActionSpace, DType, FieldSpec, ObsMut, ObsSpace};
 
 const GRAVITY: f64 = 9.8;
@@ -96,12 +96,13 @@ impl Env for CartPole {
         &self.info_space
     }
 
-    fn reset(&mut self, seed: Option<u64>, obs: &mut ObsMut) {
+    fn reset(&mut self, seed: Option<u64>, obs: &mut ObsMut) -> Result<(), EnvError> {
         if let Some(seed) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
         let state = std::array::from_fn(|_| self.rng.random_range(-0.05..0.05));
         self.set_state(state, obs);
+        Ok(())
     }
 
     fn snapshot(&self) -> Option<serde_json::Value> {
@@ -114,8 +115,8 @@ impl Env for CartPole {
         serde_json::to_value(state).ok()
     }
 
-    fn restore(&mut self, state: &serde_json::Value) -> Result<(), String> {
-        let s: Snapshot = serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
+    fn restore(&mut self, state: &serde_json::Value) -> Result<(), SnapshotError> {
+        let s: Snapshot = serde_json::from_value(state.clone())?;
         (
             self.state,
             self.steps,

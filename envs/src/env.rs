@@ -1,6 +1,23 @@
 //! The single-environment API, modelled on gymnasium's `reset` / `step`.
 
+use crate::nav::NavError;
 use crate::space::{ActionSpace, ObsMut, ObsSpace};
+
+/// Why an env could not start an episode.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    #[error("navigation env: {0}")]
+    Nav(#[from] NavError),
+}
+
+/// Why an env could not restore a snapshot.
+#[derive(Debug, thiserror::Error)]
+pub enum SnapshotError {
+    #[error("this env cannot restore snapshots")]
+    Unsupported,
+    #[error("not a snapshot of this env: {0}")]
+    Decode(#[from] serde_json::Error),
+}
 
 /// An action for one env.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,8 +57,9 @@ pub trait Env: Send {
     fn info_space(&self) -> &ObsSpace;
 
     /// Start a new episode. `Some(seed)` re-seeds the env's generator (as gymnasium's
-    /// `reset(seed=…)`); `None` continues the current stream.
-    fn reset(&mut self, seed: Option<u64>, obs: &mut ObsMut);
+    /// `reset(seed=…)`); `None` continues the current stream. After an error the env has no
+    /// episode: reset it again before stepping.
+    fn reset(&mut self, seed: Option<u64>, obs: &mut ObsMut) -> Result<(), EnvError>;
 
     /// Advance one step. `info` is a row of `info_space`.
     fn step(&mut self, action: Action, obs: &mut ObsMut, info: &mut ObsMut) -> Step;
@@ -58,7 +76,7 @@ pub trait Env: Send {
     }
 
     /// Restore a state returned by `snapshot`.
-    fn restore(&mut self, _state: &serde_json::Value) -> Result<(), String> {
-        Err("this env cannot restore snapshots".into())
+    fn restore(&mut self, _state: &serde_json::Value) -> Result<(), SnapshotError> {
+        Err(SnapshotError::Unsupported)
     }
 }

@@ -9,10 +9,11 @@
 //! ```
 //! use hwmrl_envs::{cartpole::CartPole, Actions, Env, VecEnv};
 //! let envs: Vec<Box<dyn Env>> = (0..4).map(|_| Box::new(CartPole::default()) as Box<dyn Env>).collect();
-//! let mut venv = VecEnv::new(envs, 2);
-//! venv.reset(42);
-//! venv.step(&Actions::Discrete(vec![0, 1, 0, 1]));
+//! let mut venv = VecEnv::new(envs, 2)?;
+//! venv.reset(42)?;
+//! venv.step(&Actions::Discrete(vec![0, 1, 0, 1]))?;
 //! assert_eq!(venv.rewards(), &[1.0; 4]);
+//! # Ok::<(), hwmrl_envs::VecEnvError>(())
 //! ```
 
 pub mod cartpole;
@@ -22,9 +23,9 @@ mod seeding;
 mod space;
 mod vec_env;
 
-pub use env::{Action, Env, Metric, Step};
+pub use env::{Action, Env, EnvError, Metric, SnapshotError, Step};
 pub use seeding::{env_seed, splitmix64};
 pub use space::{
     gather_rows, ActionSpace, Buffer, DType, FieldMut, FieldSpec, ObsBatch, ObsMut, ObsSpace,
 };
-pub use vec_env::{Actions, EpisodeRecord, VecEnv, VecEnvSnapshot};
+pub use vec_env::{Actions, EpisodeRecord, VecEnv, VecEnvError, VecEnvSnapshot};

@@ -1,8 +1,27 @@
 //! Many envs stepped together, on worker threads, with automatic reset.
 
-use crate::env::{Action, Env, Metric};
+use crate::env::{Action, Env, EnvError, Metric, SnapshotError};
 use crate::seeding::env_seed;
 use crate::space::{ActionSpace, FieldMut, ObsBatch, ObsMut, ObsSpace};
+
+/// What went wrong building, resetting, stepping or restoring a `VecEnv`.
+#[derive(Debug, thiserror::Error)]
+pub enum VecEnvError {
+    #[error("a VecEnv needs at least one env")]
+    NoEnvs,
+    #[error("env {index} has another observation space than env 0")]
+    SpaceMismatch { index: usize },
+    #[error("cannot start the VecEnv's worker threads: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
+    #[error("env {index} could not reset: {source}")]
+    Reset { index: usize, source: EnvError },
+    #[error("an earlier reset failed; reset the VecEnv before stepping it")]
+    NeedsReset,
+    #[error("the env snapshot holds {got} envs, this VecEnv {want} (or its buffers differ)")]
+    SnapshotShape { got: usize, want: usize },
+    #[error("cannot restore env {index} from the snapshot: {source}")]
+    Restore { index: usize, source: SnapshotError },
+}
 
 /// One action per env.
 #[derive(Clone, Debug, PartialEq)]
@@ -90,21 +109,22 @@ pub struct VecEnv {
     terminated: Vec<bool>,
     truncated: Vec<bool>,
     finished: Vec<EpisodeRecord>,
+    /// A reset failed: some env has no episode until the next [`VecEnv::reset`].
+    broken: bool,
 }
 
 impl VecEnv {
     /// `threads` = 0 means one per available core.
-    pub fn new(envs: Vec<Box<dyn Env>>, threads: usize) -> Self {
-        assert!(!envs.is_empty(), "a VecEnv needs at least one env");
-        let obs_space = envs[0].observation_space().clone();
-        let info_space = envs[0].info_space().clone();
-        let action_space = envs[0].action_space().clone();
-        for e in &envs {
-            assert_eq!(
-                e.observation_space(),
-                &obs_space,
-                "all envs must share one observation space"
-            );
+    pub fn new(envs: Vec<Box<dyn Env>>, threads: usize) -> Result<Self, VecEnvError> {
+        let first = envs.first().ok_or(VecEnvError::NoEnvs)?;
+        let obs_space = first.observation_space().clone();
+        let info_space = first.info_space().clone();
+        let action_space = first.action_space().clone();
+        if let Some(index) = envs
+            .iter()
+            .position(|e| e.observation_space() != &obs_space)
+        {
+            return Err(VecEnvError::SpaceMismatch { index });
         }
         let n = envs.len();
         let threads = if threads == 0 {
@@ -113,14 +133,15 @@ impl VecEnv {
             threads
         }
         .min(n);
-        let pool = (threads > 1).then(|| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads - 1)
-                .thread_name(|i| format!("vec-env-{i}"))
-                .build()
-                .expect("the VecEnv's worker threads start")
-        });
-        Self {
+        let pool = (threads > 1)
+            .then(|| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads - 1)
+                    .thread_name(|i| format!("vec-env-{i}"))
+                    .build()
+            })
+            .transpose()?;
+        Ok(Self {
             slots: envs
                 .into_iter()
                 .map(|env| Slot {
@@ -141,7 +162,8 @@ impl VecEnv {
             terminated: vec![false; n],
             truncated: vec![false; n],
             finished: Vec::new(),
-        }
+            broken: false,
+        })
     }
 
     pub fn num_envs(&self) -> usize {
@@ -201,16 +223,21 @@ impl VecEnv {
         })
     }
 
-    pub fn restore(&mut self, snap: &VecEnvSnapshot) -> Result<(), String> {
-        if snap.envs.len() != self.slots.len() || snap.obs.row_lens != self.obs.row_lens {
-            return Err(format!(
-                "snapshot of {} envs does not fit {} envs",
-                snap.envs.len(),
-                self.slots.len()
-            ));
+    pub fn restore(&mut self, snap: &VecEnvSnapshot) -> Result<(), VecEnvError> {
+        let n = self.slots.len();
+        let fits = [snap.envs.len(), snap.returns.len(), snap.lengths.len()] == [n; 3]
+            && snap.obs.row_lens == self.obs.row_lens
+            && snap.obs.fields.len() == self.obs.fields.len();
+        if !fits {
+            return Err(VecEnvError::SnapshotShape {
+                got: snap.envs.len(),
+                want: n,
+            });
         }
         for (i, slot) in self.slots.iter_mut().enumerate() {
-            slot.env.restore(&snap.envs[i])?;
+            slot.env
+                .restore(&snap.envs[i])
+                .map_err(|source| VecEnvError::Restore { index: i, source })?;
             slot.ret = snap.returns[i];
             slot.len = snap.lengths[i];
         }
@@ -219,20 +246,29 @@ impl VecEnv {
     }
 
     /// Reset every env, env `i` seeded with [`env_seed`]`(seed, i)`.
-    pub fn reset(&mut self, seed: u64) {
+    pub fn reset(&mut self, seed: u64) -> Result<(), VecEnvError> {
+        self.broken = true;
         for (i, (slot, mut row)) in self.slots.iter_mut().zip(self.obs.rows_mut()).enumerate() {
-            slot.env.reset(Some(env_seed(seed, i)), &mut row);
+            slot.env
+                .reset(Some(env_seed(seed, i)), &mut row)
+                .map_err(|source| VecEnvError::Reset { index: i, source })?;
             slot.ret = 0.0;
             slot.len = 0;
         }
+        self.broken = false;
         self.rewards.fill(0.0);
         self.terminated.fill(false);
         self.truncated.fill(false);
         self.finished.clear();
+        Ok(())
     }
 
-    /// Step every env with its action, resetting those whose episode ended.
-    pub fn step(&mut self, actions: &Actions) {
+    /// Step every env with its action, resetting those whose episode ended. When an automatic
+    /// reset fails, the error names the first such env; the VecEnv must then be reset.
+    pub fn step(&mut self, actions: &Actions) -> Result<(), VecEnvError> {
+        if self.broken {
+            return Err(VecEnvError::NeedsReset);
+        }
         let n = self.slots.len();
         assert_eq!(actions.len(), n, "one action per env");
         let mut work: Vec<Work<'_>> = self
@@ -259,6 +295,7 @@ impl VecEnv {
                     term,
                     trunc,
                     record: None,
+                    error: None,
                 },
             )
             .collect();
@@ -287,7 +324,19 @@ impl VecEnv {
                 });
             }
         }
-        self.finished = work.into_iter().filter_map(|w| w.record).collect();
+        let mut failed = None;
+        self.finished = Vec::new();
+        for w in work {
+            failed = failed.or(w.error.map(|e| (w.index, e)));
+            self.finished.extend(w.record);
+        }
+        match failed {
+            None => Ok(()),
+            Some((index, source)) => {
+                self.broken = true;
+                Err(VecEnvError::Reset { index, source })
+            }
+        }
     }
 }
 
@@ -302,6 +351,7 @@ struct Work<'a> {
     term: &'a mut bool,
     trunc: &'a mut bool,
     record: Option<EpisodeRecord>,
+    error: Option<EnvError>,
 }
 
 impl Work<'_> {
@@ -321,7 +371,7 @@ impl Work<'_> {
                 len: slot.len,
                 metrics: slot.env.episode_metrics(),
             });
-            slot.env.reset(None, &mut self.obs);
+            self.error = slot.env.reset(None, &mut self.obs).err();
             slot.ret = 0.0;
             slot.len = 0;
         }

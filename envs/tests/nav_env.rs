@@ -95,8 +95,8 @@ fn run(threads: usize, steps: usize) -> (Vec<ObsBatch>, Vec<ObsBatch>, Vec<Vec<f
     let envs: Vec<Box<dyn Env>> = (0..4)
         .map(|_| Box::new(NavEnv::new(&c).unwrap()) as Box<dyn Env>)
         .collect();
-    let mut venv = VecEnv::new(envs, threads);
-    venv.reset(99);
+    let mut venv = VecEnv::new(envs, threads).unwrap();
+    venv.reset(99).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let (mut obs, mut info, mut rew) = (vec![venv.obs().clone()], Vec::new(), Vec::new());
     for _ in 0..steps {
@@ -111,7 +111,7 @@ fn run(threads: usize, steps: usize) -> (Vec<ObsBatch>, Vec<ObsBatch>, Vec<Vec<f
                 })
                 .collect(),
         );
-        venv.step(&a);
+        venv.step(&a).unwrap();
         obs.push(venv.obs().clone());
         info.push(venv.info().clone());
         rew.push(venv.rewards().to_vec());
@@ -290,7 +290,7 @@ fn the_semantic_label_describes_the_observation_acted_on() {
         let mut env = NavEnv::new(&c).unwrap();
         let mut obs = ObsBatch::zeros(env.observation_space(), 1);
         let mut info = ObsBatch::zeros(env.info_space(), 1);
-        env.reset(Some(7), &mut obs.row_mut(0));
+        env.reset(Some(7), &mut obs.row_mut(0)).unwrap();
         env.step(
             Action::Discrete(action),
             &mut obs.row_mut(0),
@@ -314,7 +314,7 @@ fn the_start_frame_maps_the_pose_back_to_the_world() {
     let mut env = NavEnv::new(&cfg(ObstaclePreset::Static, Family::Apartment)).unwrap();
     let mut obs = ObsBatch::zeros(env.observation_space(), 1);
     let mut info = ObsBatch::zeros(env.info_space(), 1);
-    env.reset(Some(11), &mut obs.row_mut(0));
+    env.reset(Some(11), &mut obs.row_mut(0)).unwrap();
     let pose = env.observation_space().index_of("pose").unwrap();
     for a in [1, 1, 2, 1, 1, 3, 3, 1, 1] {
         env.step(

@@ -11,7 +11,16 @@ use super::config::NavConfig;
 use super::error::NavError;
 use super::render::Frame;
 use super::NavEnv;
-use crate::{Actions, Env, ObsBatch, VecEnv};
+use crate::{Actions, Env, ObsBatch, VecEnv, VecEnvError};
+
+/// Why a benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Nav(#[from] NavError),
+    #[error(transparent)]
+    VecEnv(#[from] VecEnvError),
+}
 
 #[derive(Serialize, Clone, Debug, PartialEq)]
 pub struct BenchReport {
@@ -104,7 +113,7 @@ impl FrameBuffers {
 
 /// Measure render, reset and step throughput for `seconds` in total (20 % render, 20 % resets,
 /// 60 % steps).
-pub fn bench_env(cfg: &NavConfig, threads: usize, seconds: f64) -> Result<BenchReport, NavError> {
+pub fn bench_env(cfg: &NavConfig, threads: usize, seconds: f64) -> Result<BenchReport, BenchError> {
     let threads = threads.max(1);
     let n = cfg.resolution;
     let mut env = NavEnv::new(cfg)?;
@@ -123,21 +132,28 @@ pub fn bench_env(cfg: &NavConfig, threads: usize, seconds: f64) -> Result<BenchR
         1
     });
     if let Some(e) = reset_err {
-        return Err(e);
+        return Err(e.into());
     }
 
     let num_envs = (2 * threads).max(8);
     let envs = (0..num_envs)
         .map(|_| NavEnv::new(cfg).map(|e| Box::new(e) as Box<dyn Env>))
         .collect::<Result<Vec<_>, _>>()?;
-    let mut venv = VecEnv::new(envs, threads);
-    venv.reset(7);
+    let mut venv = VecEnv::new(envs, threads)?;
+    venv.reset(7)?;
     let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut step_err = None;
     let steps = windows(seconds * 0.6, 0.25, || {
         let a = Actions::Discrete((0..num_envs).map(|_| random_action(&mut rng)).collect());
-        venv.step(&a);
+        if let Err(e) = venv.step(&a) {
+            // The first error; later steps only report that the VecEnv needs a reset.
+            step_err.get_or_insert(e);
+        }
         num_envs
     });
+    if let Some(e) = step_err {
+        return Err(e.into());
+    }
     Ok(BenchReport {
         preset: format!("{:?}", cfg.obstacles.preset).to_lowercase(),
         family: format!("{:?}", cfg.family).to_lowercase(),

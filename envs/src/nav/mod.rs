@@ -44,7 +44,7 @@ pub mod sensors;
 mod spaces;
 mod tools;
 
-pub use bench::{bench_env, BenchReport, FrameBuffers};
+pub use bench::{bench_env, BenchError, BenchReport, FrameBuffers};
 pub use config::{
     NavConfig, ObsToggles, ObstacleConfig, ObstacleParams, ObstaclePreset, RewardConfig,
 };
@@ -57,7 +57,7 @@ pub use tools::render_to_dir;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::{Action, ActionSpace, Env, Metric, ObsMut, ObsSpace, Step};
+use crate::{Action, ActionSpace, Env, EnvError, Metric, ObsMut, ObsSpace, Step};
 use episode::EpisodeSpec;
 use geom::{from_heading, wrap_angle, Vec2};
 use metrics::EpisodeStats;
@@ -468,11 +468,9 @@ impl Env for NavEnv {
         &self.info_space
     }
 
-    /// Panics when no valid episode can be built (see [`NavEnv::try_reset`]).
-    fn reset(&mut self, seed: Option<u64>, obs: &mut ObsMut) {
-        if let Err(e) = self.try_reset(seed, obs) {
-            panic!("NavEnv reset failed: {e}");
-        }
+    /// [`NavEnv::try_reset`], its error wrapped for the generic API.
+    fn reset(&mut self, seed: Option<u64>, obs: &mut ObsMut) -> Result<(), EnvError> {
+        Ok(self.try_reset(seed, obs)?)
     }
 
     fn step(&mut self, action: Action, obs: &mut ObsMut, info: &mut ObsMut) -> Step {
