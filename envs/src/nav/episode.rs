@@ -2,6 +2,7 @@
 //! in the configured range.
 
 use rand::Rng;
+use rand_distr::{Distribution, Uniform};
 
 use super::geom::Vec2;
 use super::planner::{DistanceField, NavGrid};
@@ -12,6 +13,14 @@ pub struct EpisodeSpec {
     pub goal: Vec2,
     pub field: DistanceField,
     pub geodesic: f32,
+}
+
+/// Start headings, uniform on [-π, π): the same draws as `random_range(-π..π)`
+/// (`tests/rand_distr_streams.rs`). Cells stay `random_range`: an integer `Uniform` would shift
+/// the stream.
+fn heading() -> Uniform<f32> {
+    use std::f32::consts::PI;
+    Uniform::new(-PI, PI).expect("a non-empty range")
 }
 
 /// Draw a goal, then a start among the cells whose geodesic distance lies in `range`.
@@ -37,7 +46,7 @@ pub fn sample(
             continue;
         }
         let start = grid.center(starts[rng.random_range(0..starts.len())]);
-        let heading = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        let heading = heading().sample(rng);
         let geodesic = field.at(grid, start);
         return Some(EpisodeSpec {
             start,

@@ -3,6 +3,7 @@
 //! robot's shortest path to the goal.
 
 use rand::Rng;
+use rand_distr::{Bernoulli, Distribution, Uniform};
 
 use super::config::ObstacleParams;
 use super::error::NavError;
@@ -102,11 +103,10 @@ pub fn spawn(
             if let Some(mut route) = route(pattern, grid, &free, robot_path, fits, rng) {
                 let disc = disc_at(route.points[0]);
                 route.plan_to(1, grid);
-                let speed = if p.speed_max > p.speed_min {
-                    rng.random_range(p.speed_min..p.speed_max)
-                } else {
-                    p.speed_min
-                };
+                // An offset from the minimum: `Uniform::new(min, max)` could shrink its scale by
+                // an ulp and shift every speed; from 0 it draws what `random_range` drew.
+                let speed = p.speed_min
+                    + Uniform::new(0.0, p.speed_max - p.speed_min).map_or(0.0, |u| u.sample(rng));
                 let shirt = SHIRTS[rng.random_range(0..SHIRTS.len())];
                 peds.push(Pedestrian {
                     disc,
@@ -130,6 +130,13 @@ pub fn spawn(
     Ok(peds)
 }
 
+/// A fair coin: `Bernoulli` is what `random_bool` draws with.
+fn coin() -> Bernoulli {
+    Bernoulli::new(0.5).expect("0.5 is a probability")
+}
+
+/// A uniformly drawn free cell. `random_range` rather than an integer `Uniform`, which rejects
+/// by another rule and would shift the stream (`tests/rand_distr_streams.rs`).
 fn random_free(grid: &NavGrid, free: &[u32], rng: &mut impl Rng) -> Vec2 {
     grid.center(free[rng.random_range(0..free.len())])
 }
@@ -200,7 +207,7 @@ fn route(
             if a.distance(b) < 1.0 || !grid.cell(c).is_some_and(|i| grid.is_free(i, false)) {
                 return None;
             }
-            let (a, b) = if rng.random_bool(0.5) { (a, b) } else { (b, a) };
+            let (a, b) = if coin().sample(rng) { (a, b) } else { (b, a) };
             fits(a).then(|| Route::line(a, b))
         }
     }

@@ -51,6 +51,8 @@ impl Tracker {
         }
     }
 
+    /// A random phase. `random_range` rather than an integer `Uniform`, which would shift the
+    /// stream (`tests/rand_distr_streams.rs`).
     pub fn reset(&mut self, rng: &mut impl Rng) {
         self.phase = rng.random_range(0..self.every);
         self.buf.clear();
@@ -65,6 +67,8 @@ impl Tracker {
         rng: &mut impl Rng,
     ) {
         let fires = t == 0 || (t + self.phase).is_multiple_of(self.every);
+        // One f32 draw against `drop`: a `Bernoulli` would draw a u64 (two ChaCha words) and
+        // shift the stream of every run with drops.
         if !fires || (t > 0 && self.drop > 0.0 && rng.random::<f32>() < self.drop) {
             return;
         }
