@@ -129,6 +129,45 @@ impl Default for RewardConfig {
     }
 }
 
+/// Gaussian sensor and actuation noise, each an SD; 0 (the default) switches a kind off and
+/// draws nothing. Noise changes what the robot senses and how it moves, never the labels or
+/// metrics, which stay ground truth.
+#[derive(Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoiseConfig {
+    /// Depth: each pixel's planar depth is multiplied by 1 + N(0, `depth_sd`) (a fraction, 0.02
+    /// = 2 %); pixels clipped at `depth_min` or `depth_max` stay clipped.
+    pub depth_sd: f32,
+    /// Pose drift (m per step): the robot's believed position takes a random-walk step of
+    /// N(0, `pose_sd`) on each floor axis every step, from zero at each episode start. The
+    /// `pose` and `goal` observations report the believed position.
+    pub pose_sd: f32,
+    /// A turn comes out as `turn_degrees` · (1 + N(0, `turn_sd`)).
+    pub turn_sd: f32,
+    /// A forward move is commanded as `forward_step` · (1 + N(0, `forward_sd`)).
+    pub forward_sd: f32,
+}
+
+impl NoiseConfig {
+    fn validate(&self) -> Result<(), Invalid> {
+        let fraction = "must be in [0, 0.2] (a fraction of the value)";
+        for (sd, max, key, msg) in [
+            (self.depth_sd, 0.2, "noise.depth_sd", fraction),
+            (
+                self.pose_sd,
+                0.1,
+                "noise.pose_sd",
+                "must be in [0, 0.1] m per step",
+            ),
+            (self.turn_sd, 0.2, "noise.turn_sd", fraction),
+            (self.forward_sd, 0.2, "noise.forward_sd", fraction),
+        ] {
+            check((0.0..=max).contains(&sd), key, msg)?;
+        }
+        Ok(())
+    }
+}
+
 /// The navigation environment's configuration. Unknown keys are errors; missing keys take the
 /// defaults below.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
@@ -186,6 +225,7 @@ pub struct NavConfig {
     pub risk_k: usize,
     pub risk_tau_d: f32,
     pub reward: RewardConfig,
+    pub noise: NoiseConfig,
 }
 
 impl Default for NavConfig {
@@ -228,6 +268,7 @@ impl Default for NavConfig {
             risk_k: 5,
             risk_tau_d: 0.3,
             reward: RewardConfig::default(),
+            noise: NoiseConfig::default(),
         }
     }
 }
@@ -357,7 +398,7 @@ impl NavConfig {
         check(self.risk_k >= 1, "risk_k", "must be >= 1")?;
         check(self.risk_tau_d >= 0.0, "risk_tau_d", "must be >= 0")?;
         check(self.reward.slack <= 0.0, "reward.slack", "must be <= 0")?;
-        Ok(())
+        self.noise.validate()
     }
 
     /// Reach budget as a path length (m).
@@ -390,6 +431,12 @@ mod tests {
         assert!(c.validate().is_ok());
         c.obstacles.speed_min = Some(-1.0);
         assert_eq!(c.validate().unwrap_err().0, "obstacles.speed_min");
+        let mut c = NavConfig::default();
+        c.noise.turn_sd = -0.01;
+        assert_eq!(c.validate().unwrap_err().0, "noise.turn_sd");
+        c.noise.turn_sd = 0.05;
+        c.noise.pose_sd = f32::NAN;
+        assert_eq!(c.validate().unwrap_err().0, "noise.pose_sd");
     }
 
     #[test]

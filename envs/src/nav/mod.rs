@@ -14,6 +14,10 @@
 //! obstacle (x, y, vx, vy, age s) in the robot frame, nearest first; empty rows are
 //! `[0, 0, 0, 0, -1]`.
 //!
+//! Noise ([`NoiseConfig`], off by default): depth carries multiplicative Gaussian noise, `pose`
+//! and `goal` report a believed position that drifts as a random walk, and turns and forward
+//! moves come out a few percent off. Info labels and episode metrics stay ground truth.
+//!
 //! Info: `semantic` `[H,W]` u8 of the observation the action was taken from ([`scene::Category`] ids: 0 void, 1 floor, 2 wall, 3 ceiling,
 //! 4 door, 5 person, 6 bed, 7 chair, 8 table, 9 sofa, 10 cabinet, 11 plant, 12 toilet, 13 tv,
 //! 14 sink, 15 shelf, 16 counter, 17 refrigerator, 18 bathtub, 19 pillar, 20 clutter),
@@ -34,6 +38,7 @@ mod error;
 pub mod geom;
 pub mod labels;
 pub mod metrics;
+pub mod noise;
 pub mod obstacles;
 pub mod physics;
 pub mod planner;
@@ -46,7 +51,8 @@ mod tools;
 
 pub use bench::{bench_env, BenchError, BenchReport, FrameBuffers};
 pub use config::{
-    NavConfig, ObsToggles, ObstacleConfig, ObstacleParams, ObstaclePreset, RewardConfig,
+    NavConfig, NoiseConfig, ObsToggles, ObstacleConfig, ObstacleParams, ObstaclePreset,
+    RewardConfig,
 };
 pub use error::NavError;
 pub use labels::risk_labels;
@@ -61,6 +67,7 @@ use crate::{Action, ActionSpace, Env, EnvError, Metric, ObsMut, ObsSpace, Step};
 use episode::EpisodeSpec;
 use geom::{from_heading, wrap_angle, Vec2};
 use metrics::EpisodeStats;
+use noise::Noise;
 use obstacles::Pedestrian;
 use physics::{Disc, Physics};
 use render::{Frame, PedView, Renderer};
@@ -117,6 +124,20 @@ pub struct Episode {
     prev_action: Option<usize>,
     prev_geo: f32,
     robot_vel: Vec2,
+    /// Believed minus true position (pose drift, [`NoiseConfig::pose_sd`]).
+    drift: Vec2,
+}
+
+impl Episode {
+    /// Where the robot believes it is: `pos` plus the pose drift.
+    pub fn believed_pos(&self) -> Vec2 {
+        // Adding a zero drift could still turn a -0.0 into 0.0.
+        if self.drift == Vec2::ZERO {
+            self.pos
+        } else {
+            self.pos + self.drift
+        }
+    }
 }
 
 /// The navigation environment.
@@ -129,6 +150,9 @@ pub struct NavEnv {
     info_space: ObsSpace,
     action_space: ActionSpace,
     rng: ChaCha8Rng,
+    /// Sensor and actuation noise, on streams of their own so `rng` draws the same with or
+    /// without it.
+    noise: Noise,
     world: Option<World>,
     scene_seed: u64,
     episodes_in_scene: usize,
@@ -173,6 +197,7 @@ impl NavEnv {
             info_space: info_space(cfg),
             action_space: ActionSpace::Discrete(4),
             rng: ChaCha8Rng::seed_from_u64(0),
+            noise: Noise::new(0),
             world: None,
             scene_seed: 0,
             episodes_in_scene: 0,
@@ -251,6 +276,7 @@ impl NavEnv {
     pub fn try_reset(&mut self, seed: Option<u64>, obs: &mut ObsMut) -> Result<(), NavError> {
         if let Some(seed) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
+            self.noise = Noise::new(seed);
             self.world = None;
         }
         self.take_pending()?;
@@ -344,6 +370,7 @@ impl NavEnv {
             tracker,
             prev_action: None,
             robot_vel: Vec2::ZERO,
+            drift: Vec2::ZERO,
         })
     }
 
@@ -386,7 +413,7 @@ impl NavEnv {
                 f.f32().copy_from_slice(&sensors::pose(
                     ep.spec.start,
                     ep.spec.heading,
-                    ep.pos,
+                    ep.believed_pos(),
                     ep.heading,
                 ));
             } else if i == self.idx.prev_action {
@@ -396,8 +423,11 @@ impl NavEnv {
                     v[a] = 1.0;
                 }
             } else if i == self.idx.goal {
-                f.f32()
-                    .copy_from_slice(&sensors::goal(ep.pos, ep.heading, ep.spec.goal));
+                f.f32().copy_from_slice(&sensors::goal(
+                    ep.believed_pos(),
+                    ep.heading,
+                    ep.spec.goal,
+                ));
             } else if i == self.idx.alert {
                 f.f32()[0] = (!discs.is_empty() && d_obs <= cfg.alert_radius) as u8 as f32;
             } else if i == self.idx.obstacles {
@@ -429,10 +459,14 @@ impl NavEnv {
                 &peds,
                 Frame {
                     rgb,
-                    depth,
+                    depth: depth.as_deref_mut(),
                     semantic,
                 },
             );
+        }
+        if let Some(depth) = depth {
+            let range = (cfg.depth_min, cfg.depth_max);
+            self.noise.depth(&cfg.noise, depth, range);
         }
     }
 }
@@ -488,9 +522,10 @@ impl Env for NavEnv {
         match a {
             1 => {
                 let others: Vec<Disc> = ep.pedestrians.iter().map(|p| p.disc).collect();
+                let step = cfg.forward_step * self.noise.forward(&cfg.noise);
                 let m = w.physics.sweep(
                     &robot_now,
-                    from_heading(ep.heading) * cfg.forward_step,
+                    from_heading(ep.heading) * step,
                     &others,
                     cfg.allow_sliding,
                 );
@@ -498,8 +533,8 @@ impl Env for NavEnv {
                 contact_static = m.hit_static;
                 contact_moving = m.hit_moving.is_some();
             }
-            2 => ep.heading = wrap_angle(ep.heading + turn),
-            3 => ep.heading = wrap_angle(ep.heading - turn),
+            2 => ep.heading = wrap_angle(ep.heading + turn * self.noise.turn(&cfg.noise)),
+            3 => ep.heading = wrap_angle(ep.heading - turn * self.noise.turn(&cfg.noise)),
             _ => {}
         }
         let robot = Disc {
@@ -518,6 +553,7 @@ impl Env for NavEnv {
                 ep.pedestrians[i].step(cfg.step_seconds, &robot, &others, &w.ped_grid);
         }
         ep.t += 1;
+        ep.drift += self.noise.drift(&cfg.noise);
         ep.robot_vel = (ep.pos - old) / cfg.step_seconds;
         ep.prev_action = Some(a);
         ep.tracker.capture(
