@@ -1,23 +1,44 @@
 //! Build the vectorised env an experiment's `env` section describes.
 
 use hwmrl_envs::cartpole::CartPole;
-use hwmrl_envs::nav::NavEnv;
-use hwmrl_envs::{Env, VecEnv};
+use hwmrl_envs::nav::{NavEnv, NavError};
+use hwmrl_envs::{Env, VecEnv, VecEnvError};
 
-use crate::config::EnvConfig;
+use crate::config::{EnvConfig, Invalid};
 
 #[derive(Debug, thiserror::Error)]
 pub enum EnvBuildError {
     #[error("env.nav: {0}")]
-    Nav(String),
+    Nav(#[from] NavError),
+    #[error("env: {0}")]
+    VecEnv(#[from] VecEnvError),
 }
 
 impl EnvBuildError {
-    /// The key of the env section to blame.
-    pub fn key(&self) -> &'static str {
+    /// The problem as a config error: the key of the env section to blame (relative to
+    /// `env`) and what is wrong, without this error's own `env.nav:` prefix.
+    pub fn invalid(&self) -> Invalid {
         match self {
-            EnvBuildError::Nav(_) => "nav",
+            EnvBuildError::Nav(e) => Invalid::new(nav_key(e), e.to_string()).under("nav"),
+            EnvBuildError::VecEnv(e) => Invalid::new("", e.to_string()),
         }
+    }
+}
+
+/// The `env.nav` key a navigation error is about.
+fn nav_key(e: &NavError) -> String {
+    match e {
+        NavError::Config { key, .. } => key.clone(),
+        NavError::ObstacleCountImpossible { .. } => "obstacles.count".into(),
+        NavError::NoValidEpisode { .. } => "geodesic_max".into(),
+        NavError::Io { .. }
+        | NavError::Json { .. }
+        | NavError::OverlappingWalls { .. }
+        | NavError::InsideGeometry { .. }
+        | NavError::UnreachableGoal { .. }
+        | NavError::UnknownCategory { .. }
+        | NavError::InvalidScene(_) => "scene_file".into(),
+        NavError::Image { .. } => String::new(),
     }
 }
 
@@ -25,10 +46,7 @@ impl EnvBuildError {
 pub fn make_env(cfg: &EnvConfig) -> Result<Box<dyn Env>, EnvBuildError> {
     match cfg {
         EnvConfig::CartPole(c) => Ok(Box::new(CartPole::new(c.cartpole.mask_velocity))),
-        EnvConfig::Nav(c) => {
-            let nav = NavEnv::new(&c.nav).map_err(|e| EnvBuildError::Nav(e.to_string()))?;
-            Ok(Box::new(nav))
-        }
+        EnvConfig::Nav(c) => Ok(Box::new(NavEnv::new(&c.nav)?)),
     }
 }
 
@@ -37,5 +55,5 @@ pub fn make_vec_env(cfg: &EnvConfig) -> Result<VecEnv, EnvBuildError> {
     let envs = (0..cfg.num_envs())
         .map(|_| make_env(cfg))
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(VecEnv::new(envs, cfg.threads()))
+    Ok(VecEnv::new(envs, cfg.threads())?)
 }

@@ -44,7 +44,7 @@ pub fn check(exp: &Experiment) -> Result<(), Invalid> {
 
 /// The spaces of one env built from `cfg`; the error's key is relative to the env section.
 fn spaces_of(cfg: &EnvConfig) -> Result<Spaces, Invalid> {
-    let env = make_env(cfg).map_err(|e| Invalid::new(e.key(), e.to_string()))?;
+    let env = make_env(cfg).map_err(|e| e.invalid())?;
     Ok(Spaces {
         obs: env.observation_space().clone(),
         action: env.action_space().clone(),

@@ -1,6 +1,7 @@
 //! The navigation env through the public API: spaces, episodes, determinism over thread
 //! counts, success / failure, curriculum changes.
 
+use hwmrl_envs::nav::planner::reachable_many;
 use hwmrl_envs::nav::scene::Family;
 use hwmrl_envs::nav::{NavConfig, NavEnv, ObstacleConfig, ObstaclePreset};
 use hwmrl_envs::{Action, Actions, Buffer, DType, Env, ObsBatch, VecEnv};
@@ -73,13 +74,16 @@ fn every_sampled_episode_is_reachable_within_range() {
                     g.is_finite() && g >= c.geodesic_min - 0.1 && g <= c.geodesic_max + 0.2,
                     "{family:?} {seed}: {g}"
                 );
-                assert!(hwmrl_envs::nav::reachable(
+                let mut reached = [0.0];
+                reachable_many(
                     &w.grid,
                     ep.spec.start,
-                    ep.spec.goal,
+                    &[ep.spec.goal],
                     g + 0.5,
-                    false
-                ));
+                    false,
+                    &mut reached,
+                );
+                assert_eq!(reached, [1.0], "{family:?} {seed}");
                 env.try_reset(None, &mut obs.row_mut(0)).unwrap();
             }
         }
@@ -91,8 +95,8 @@ fn run(threads: usize, steps: usize) -> (Vec<ObsBatch>, Vec<ObsBatch>, Vec<Vec<f
     let envs: Vec<Box<dyn Env>> = (0..4)
         .map(|_| Box::new(NavEnv::new(&c).unwrap()) as Box<dyn Env>)
         .collect();
-    let mut venv = VecEnv::new(envs, threads);
-    venv.reset(99);
+    let mut venv = VecEnv::new(envs, threads).unwrap();
+    venv.reset(99).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let (mut obs, mut info, mut rew) = (vec![venv.obs().clone()], Vec::new(), Vec::new());
     for _ in 0..steps {
@@ -107,7 +111,7 @@ fn run(threads: usize, steps: usize) -> (Vec<ObsBatch>, Vec<ObsBatch>, Vec<Vec<f
                 })
                 .collect(),
         );
-        venv.step(&a);
+        venv.step(&a).unwrap();
         obs.push(venv.obs().clone());
         info.push(venv.info().clone());
         rew.push(venv.rewards().to_vec());
@@ -286,7 +290,7 @@ fn the_semantic_label_describes_the_observation_acted_on() {
         let mut env = NavEnv::new(&c).unwrap();
         let mut obs = ObsBatch::zeros(env.observation_space(), 1);
         let mut info = ObsBatch::zeros(env.info_space(), 1);
-        env.reset(Some(7), &mut obs.row_mut(0));
+        env.reset(Some(7), &mut obs.row_mut(0)).unwrap();
         env.step(
             Action::Discrete(action),
             &mut obs.row_mut(0),
@@ -310,7 +314,7 @@ fn the_start_frame_maps_the_pose_back_to_the_world() {
     let mut env = NavEnv::new(&cfg(ObstaclePreset::Static, Family::Apartment)).unwrap();
     let mut obs = ObsBatch::zeros(env.observation_space(), 1);
     let mut info = ObsBatch::zeros(env.info_space(), 1);
-    env.reset(Some(11), &mut obs.row_mut(0));
+    env.reset(Some(11), &mut obs.row_mut(0)).unwrap();
     let pose = env.observation_space().index_of("pose").unwrap();
     for a in [1, 1, 2, 1, 1, 3, 3, 1, 1] {
         env.step(

@@ -358,10 +358,7 @@ impl EnvConfig {
         within("threads", self.threads(), 0, 256)?;
         match self {
             EnvConfig::CartPole(_) => Ok(()),
-            EnvConfig::Nav(c) => c
-                .nav
-                .validate()
-                .map_err(|(key, message)| Invalid::new(key, message).under("nav")),
+            EnvConfig::Nav(c) => c.nav.validate().map_err(|e| e.under("nav")),
         }
     }
 }

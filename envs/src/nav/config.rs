@@ -4,6 +4,8 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+use crate::check::Invalid;
+
 use super::scene::{Family, Split};
 
 /// Moving-obstacle presets: a preset fills the defaults, explicit fields override them.
@@ -129,6 +131,45 @@ impl Default for RewardConfig {
     }
 }
 
+/// Gaussian sensor and actuation noise, each an SD; 0 (the default) switches a kind off and
+/// draws nothing. Noise changes what the robot senses and how it moves, never the labels or
+/// metrics, which stay ground truth.
+#[derive(Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoiseConfig {
+    /// Depth: each pixel's planar depth is multiplied by 1 + N(0, `depth_sd`) (a fraction, 0.02
+    /// = 2 %); pixels clipped at `depth_min` or `depth_max` stay clipped.
+    pub depth_sd: f32,
+    /// Pose drift (m per step): the robot's believed position takes a random-walk step of
+    /// N(0, `pose_sd`) on each floor axis every step, from zero at each episode start. The
+    /// `pose` and `goal` observations report the believed position.
+    pub pose_sd: f32,
+    /// A turn comes out as `turn_degrees` · (1 + N(0, `turn_sd`)).
+    pub turn_sd: f32,
+    /// A forward move is commanded as `forward_step` · (1 + N(0, `forward_sd`)).
+    pub forward_sd: f32,
+}
+
+impl NoiseConfig {
+    fn validate(&self) -> Result<(), Invalid> {
+        let fraction = "must be in [0, 0.2] (a fraction of the value)";
+        for (sd, max, key, msg) in [
+            (self.depth_sd, 0.2, "noise.depth_sd", fraction),
+            (
+                self.pose_sd,
+                0.1,
+                "noise.pose_sd",
+                "must be in [0, 0.1] m per step",
+            ),
+            (self.turn_sd, 0.2, "noise.turn_sd", fraction),
+            (self.forward_sd, 0.2, "noise.forward_sd", fraction),
+        ] {
+            check((0.0..=max).contains(&sd), key, msg)?;
+        }
+        Ok(())
+    }
+}
+
 /// The navigation environment's configuration. Unknown keys are errors; missing keys take the
 /// defaults below.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
@@ -186,6 +227,7 @@ pub struct NavConfig {
     pub risk_k: usize,
     pub risk_tau_d: f32,
     pub reward: RewardConfig,
+    pub noise: NoiseConfig,
 }
 
 impl Default for NavConfig {
@@ -228,18 +270,13 @@ impl Default for NavConfig {
             risk_k: 5,
             risk_tau_d: 0.3,
             reward: RewardConfig::default(),
+            noise: NoiseConfig::default(),
         }
     }
 }
 
-type Invalid = (String, String);
-
 fn check(ok: bool, key: &str, msg: &str) -> Result<(), Invalid> {
-    if ok {
-        Ok(())
-    } else {
-        Err((key.to_string(), msg.to_string()))
-    }
+    crate::check::check(ok, key, || msg.to_owned())
 }
 
 impl NavConfig {
@@ -292,7 +329,11 @@ impl NavConfig {
             "success_distance",
             "must be > 0",
         )?;
-        check(self.max_steps > 0, "max_steps", "must be > 0")?;
+        check(
+            (1..=100_000).contains(&self.max_steps),
+            "max_steps",
+            "must be in 1..=100000",
+        )?;
         check(
             self.episodes_per_scene > 0,
             "episodes_per_scene",
@@ -357,7 +398,28 @@ impl NavConfig {
         check(self.risk_k >= 1, "risk_k", "must be >= 1")?;
         check(self.risk_tau_d >= 0.0, "risk_tau_d", "must be >= 0")?;
         check(self.reward.slack <= 0.0, "reward.slack", "must be <= 0")?;
-        Ok(())
+        let r = &self.reward;
+        for (v, key) in [
+            (r.success_bonus, "reward.success_bonus"),
+            (r.progress, "reward.progress"),
+            (r.moving_contact_penalty, "reward.moving_contact_penalty"),
+            (r.static_contact_penalty, "reward.static_contact_penalty"),
+        ] {
+            check(v.is_finite(), key, "must be a finite number")?;
+        }
+        // Counts that size per-step searches and queues.
+        check(
+            self.publish_latency <= 1000,
+            "publish_latency",
+            "must be <= 1000",
+        )?;
+        check(self.risk_k <= 1000, "risk_k", "must be <= 1000")?;
+        check(
+            self.reach_budget_steps <= 400,
+            "reach_budget_steps",
+            "must be <= 400",
+        )?;
+        self.noise.validate()
     }
 
     /// Reach budget as a path length (m).
@@ -389,7 +451,13 @@ mod tests {
         let mut c = NavConfig::default();
         assert!(c.validate().is_ok());
         c.obstacles.speed_min = Some(-1.0);
-        assert_eq!(c.validate().unwrap_err().0, "obstacles.speed_min");
+        assert_eq!(c.validate().unwrap_err().key, "obstacles.speed_min");
+        let mut c = NavConfig::default();
+        c.noise.turn_sd = -0.01;
+        assert_eq!(c.validate().unwrap_err().key, "noise.turn_sd");
+        c.noise.turn_sd = 0.05;
+        c.noise.pose_sd = f32::NAN;
+        assert_eq!(c.validate().unwrap_err().key, "noise.pose_sd");
     }
 
     #[test]

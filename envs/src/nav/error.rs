@@ -49,7 +49,10 @@ pub enum NavError {
 }
 
 impl NavError {
-    pub fn config((key, message): (String, String)) -> Self {
-        NavError::Config { key, message }
+    pub fn config(invalid: crate::check::Invalid) -> Self {
+        NavError::Config {
+            key: invalid.key,
+            message: invalid.message,
+        }
     }
 }
