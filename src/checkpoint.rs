@@ -1,12 +1,17 @@
 //! Checkpoints: model, optimiser and trainer state in one directory per checkpoint, written
 //! under a temporary name and renamed into place, so a crash never leaves a half-written one.
-//! `checkpoints/latest` names the newest (also replaced atomically).
+//! `checkpoints/latest` names the newest (also replaced atomically) and only ever names a
+//! complete checkpoint: a kill at any point of [`save`] leaves it naming the old or the new one.
+//! Files and renames are synced, so this also holds across a power loss.
 
+use std::fs::File;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use burn::module::Module;
 use burn::optim::{ModuleOptimizer, OptimizerRecord};
-use burn::store::ModuleRecord;
+use burn::store::{ModuleRecord, RecordError};
+use burn::tensor::Bytes;
 use serde::{de::DeserializeOwned, Serialize};
 
 #[derive(Debug, thiserror::Error)]
@@ -16,10 +21,19 @@ pub enum CheckpointError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{path}: {message}")]
-    Format { path: PathBuf, message: String },
+    #[error("{path}: {source}")]
+    Record { path: PathBuf, source: RecordError },
+    #[error("{path}: {source}")]
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
     #[error("{0}: no checkpoint found")]
     Missing(PathBuf),
+    #[error("{0}: empty; it should name the newest checkpoint directory beside it")]
+    EmptyLatest(PathBuf),
+    #[error("{path}: names `{name}`, which is not a checkpoint directory beside it")]
+    Dangling { path: PathBuf, name: String },
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CheckpointError + '_ {
@@ -29,10 +43,10 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CheckpointError + '_ {
     }
 }
 
-fn format(path: &Path, message: impl ToString) -> CheckpointError {
-    CheckpointError::Format {
+fn bad_record(path: &Path) -> impl FnOnce(RecordError) -> CheckpointError + '_ {
+    move |source| CheckpointError::Record {
         path: path.to_path_buf(),
-        message: message.to_string(),
+        source,
     }
 }
 
@@ -40,8 +54,38 @@ pub fn checkpoints_dir(run_dir: &Path) -> PathBuf {
     run_dir.join("checkpoints")
 }
 
-/// Write checkpoint `name` (e.g. `update-000050`), point `latest` at it, then delete all but
-/// the `keep` newest (names sort by update).
+/// Whether the run directory has a checkpoint to resume from (complete or not).
+pub fn exists(run_dir: &Path) -> bool {
+    checkpoints_dir(run_dir).join("latest").exists()
+}
+
+/// Write `bytes` to `path` and flush them to disk.
+pub fn write_synced(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut file = File::create(path)?;
+    file.write_all(bytes)?;
+    file.sync_all()
+}
+
+/// Replace `path` with `bytes` all at once: a sibling temporary file renamed over it, synced so
+/// that a power loss leaves the old or the new contents.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut name = std::ffi::OsString::from(".");
+    name.push(path.file_name().unwrap_or_default());
+    name.push(".tmp");
+    let tmp = path.with_file_name(name);
+    write_synced(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)?;
+    sync_dir(path.parent().unwrap_or(Path::new(".")))
+}
+
+/// Make the entries of `dir` (new files, renames) durable.
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    File::open(dir)?.sync_all()
+}
+
+/// Write checkpoint `name` (`update-NNNNNN`), point `latest` at it, then delete all but the
+/// `keep` newest, leftovers of interrupted saves, and checkpoints newer than `name` (which a
+/// resume from an older one abandoned).
 pub fn save<M: Module, S: Serialize>(
     run_dir: &Path,
     name: &str,
@@ -53,73 +97,137 @@ pub fn save<M: Module, S: Serialize>(
     let dir = checkpoints_dir(run_dir);
     let final_dir = dir.join(name);
     let tmp = dir.join(format!(".{name}.tmp"));
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(io(&tmp))?;
-    }
+    remove(&tmp)?;
     std::fs::create_dir_all(&tmp).map_err(io(&tmp))?;
+    let state_path = tmp.join("trainer.json");
+    let json = serde_json::to_vec(state).map_err(|source| CheckpointError::Json {
+        path: state_path.clone(),
+        source,
+    })?;
+    write_synced(&state_path, &json).map_err(io(&state_path))?;
+    // burn-pack syncs each file and the directory it lands in (so trainer.json's entry too).
     let model_path = tmp.join("model.bpk");
     model
         .clone()
         .into_record()
         .save(&model_path)
-        .map_err(|e| format(&model_path, e))?;
+        .map_err(bad_record(&model_path))?;
     let optim_path = tmp.join("optim.bpk");
     optim
         .to_record()
         .save(&optim_path)
-        .map_err(|e| format(&optim_path, e))?;
-    let state_path = tmp.join("trainer.json");
-    let json = serde_json::to_vec(state).map_err(|e| format(&state_path, e))?;
-    std::fs::write(&state_path, json).map_err(io(&state_path))?;
-    if final_dir.exists() {
-        std::fs::remove_dir_all(&final_dir).map_err(io(&final_dir))?;
-    }
+        .map_err(bad_record(&optim_path))?;
+    // A leftover of this name is from a run that was killed before pointing `latest` at it:
+    // saves always come after the checkpoint a run resumed from, so `latest` does not name it.
+    remove(&final_dir)?;
     std::fs::rename(&tmp, &final_dir).map_err(io(&final_dir))?;
-    let latest_tmp = dir.join(".latest.tmp");
-    std::fs::write(&latest_tmp, name).map_err(io(&latest_tmp))?;
+    sync_dir(&dir).map_err(io(&dir))?;
     let latest = dir.join("latest");
-    std::fs::rename(&latest_tmp, &latest).map_err(io(&latest))?;
-    prune(&dir, keep.max(1))?;
+    write_atomic(&latest, name.as_bytes()).map_err(io(&latest))?;
+    prune(&dir, name, keep.max(1))?;
     Ok(final_dir)
 }
 
-fn prune(dir: &Path, keep: usize) -> Result<(), CheckpointError> {
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .map_err(io(dir))?
-        .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| n.starts_with("update-"))
-        .collect();
-    names.sort();
-    for old in &names[..names.len().saturating_sub(keep)] {
-        let path = dir.join(old);
-        std::fs::remove_dir_all(&path).map_err(io(&path))?;
+/// The update number of a checkpoint directory's name.
+fn update_of(name: &str) -> Option<u64> {
+    name.strip_prefix("update-")?.parse().ok()
+}
+
+fn prune(dir: &Path, current: &str, keep: usize) -> Result<(), CheckpointError> {
+    let current = update_of(current).unwrap_or(u64::MAX);
+    let mut kept = Vec::new();
+    for name in entries(dir)? {
+        match update_of(&name) {
+            Some(update) if update <= current => kept.push((update, name)),
+            Some(_) => discard(dir, &name)?,
+            None if name.starts_with('.') && name.ends_with(".tmp") => remove(&dir.join(name))?,
+            None => {}
+        }
+    }
+    kept.sort();
+    for (_, old) in &kept[..kept.len().saturating_sub(keep)] {
+        discard(dir, old)?;
     }
     Ok(())
+}
+
+fn entries(dir: &Path) -> Result<Vec<String>, CheckpointError> {
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(io(dir))? {
+        names.push(
+            entry
+                .map_err(io(dir))?
+                .file_name()
+                .to_string_lossy()
+                .into_owned(),
+        );
+    }
+    Ok(names)
+}
+
+/// Delete checkpoint `name`, renaming it out of the way first so a kill midway leaves no
+/// partial directory under a checkpoint's name.
+fn discard(dir: &Path, name: &str) -> Result<(), CheckpointError> {
+    let trash = dir.join(format!(".{name}.tmp"));
+    remove(&trash)?;
+    std::fs::rename(dir.join(name), &trash).map_err(io(&trash))?;
+    remove(&trash)
+}
+
+/// Remove a file or directory tree if it is there.
+fn remove(path: &Path) -> Result<(), CheckpointError> {
+    let result = match std::fs::symlink_metadata(path) {
+        Ok(meta) if meta.is_dir() => std::fs::remove_dir_all(path),
+        Ok(_) => std::fs::remove_file(path),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e),
+    };
+    result.map_err(io(path))
 }
 
 /// The directory of the newest checkpoint of a run.
 pub fn latest(run_dir: &Path) -> Result<PathBuf, CheckpointError> {
     let dir = checkpoints_dir(run_dir);
     let latest = dir.join("latest");
-    let name = std::fs::read_to_string(&latest)
-        .map_err(|_| CheckpointError::Missing(run_dir.to_path_buf()))?;
-    Ok(dir.join(name.trim()))
+    let name = match std::fs::read_to_string(&latest) {
+        Ok(name) => name.trim().to_string(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(CheckpointError::Missing(run_dir.to_path_buf()))
+        }
+        Err(e) => return Err(io(&latest)(e)),
+    };
+    if name.is_empty() {
+        return Err(CheckpointError::EmptyLatest(latest));
+    }
+    let ckpt = dir.join(&name);
+    if update_of(&name).is_none() || !ckpt.is_dir() {
+        return Err(CheckpointError::Dangling { path: latest, name });
+    }
+    Ok(ckpt)
+}
+
+/// The whole file in memory: burn's file reader maps tensor data lazily and panics if the
+/// file cannot be read when a tensor is first used.
+fn read_record(path: &Path) -> Result<Bytes, CheckpointError> {
+    Ok(Bytes::from_bytes_vec(
+        std::fs::read(path).map_err(io(path))?,
+    ))
 }
 
 pub fn load_model<M: Module>(ckpt: &Path, model: M) -> Result<M, CheckpointError> {
     let path = ckpt.join("model.bpk");
-    let record = ModuleRecord::load(&path).map_err(|e| format(&path, e))?;
-    model.try_load_record(record).map_err(|e| format(&path, e))
+    let record = ModuleRecord::from_bytes(read_record(&path)?).map_err(bad_record(&path))?;
+    model.try_load_record(record).map_err(bad_record(&path))
 }
 
 pub fn load_optim(ckpt: &Path, optim: ModuleOptimizer) -> Result<ModuleOptimizer, CheckpointError> {
     let path = ckpt.join("optim.bpk");
-    let record = OptimizerRecord::load(&path).map_err(|e| format(&path, e))?;
+    let record = OptimizerRecord::from_bytes(read_record(&path)?).map_err(bad_record(&path))?;
     Ok(optim.load_record(record))
 }
 
 pub fn load_state<S: DeserializeOwned>(ckpt: &Path) -> Result<S, CheckpointError> {
     let path = ckpt.join("trainer.json");
     let bytes = std::fs::read(&path).map_err(io(&path))?;
-    serde_json::from_slice(&bytes).map_err(|e| format(&path, e))
+    serde_json::from_slice(&bytes).map_err(|source| CheckpointError::Json { path, source })
 }
