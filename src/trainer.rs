@@ -19,7 +19,7 @@ use crate::checkpoint::{self, CheckpointError};
 use crate::config::Experiment;
 use crate::curriculum::{stage_env, CurriculumState};
 use crate::env_factory::{make_vec_env, EnvBuildError};
-use crate::logging::Logger;
+use crate::logging::{LogError, Logger};
 use crate::ppo::{self, Schedules};
 use crate::progress::ProgressReporter;
 use crate::rollout::Rollout;
@@ -32,6 +32,8 @@ pub enum TrainError {
     Agent(#[from] hwmrl_agents::BuildError),
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
+    #[error(transparent)]
+    Log(#[from] LogError),
     #[error("{0}")]
     Io(String),
     #[error("training stopped at update {update}: {source}; the last good checkpoint is {last_checkpoint}")]
@@ -203,7 +205,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             };
             (model, state, None)
         };
-        let logger = Logger::open(&opts.run_dir, exp.logging.tensorboard).map_err(io)?;
+        let logger = Logger::open(&opts.run_dir, exp.logging.tensorboard, state.update)?;
         Ok(Self {
             exp,
             opts,
@@ -291,8 +293,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             );
             if self.state.update % self.exp.logging.log_every == 0 || self.state.update == last {
                 self.logger
-                    .log(self.state.env_steps, self.state.update, &scalars)
-                    .map_err(|e| TrainError::Io(e.to_string()))?;
+                    .log(self.state.env_steps, self.state.update, &scalars)?;
             }
             progress.update(self.state.env_steps, &scalars);
 
@@ -451,6 +452,8 @@ impl<'a, A: Agent> Trainer<'a, A> {
     fn checkpoint(&mut self) -> Result<(), TrainError> {
         self.state.env = self.venv.snapshot();
         self.state.memory = self.memory.snapshot();
+        // Synced first, so that after a power loss the log still reaches this checkpoint.
+        self.logger.sync()?;
         let name = format!("update-{:06}", self.state.update);
         let path = checkpoint::save(
             &self.opts.run_dir,
