@@ -214,6 +214,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             if let Some(seed) = seed {
                 sets.push(format!("seed={seed}"));
             }
+            let run_dir_given = run_dir.is_some();
             let (config_path, run_dir, resuming) = match (resume, config, run_dir) {
                 (Some(dir), _, None) => (dir.join("config.yaml"), dir, true),
                 (Some(_), _, Some(_)) => {
@@ -241,7 +242,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         ),
                     ));
                 }
-                write_config(&run_dir, &loaded.config)?;
+                write_config(&run_dir, run_dir_given, &loaded.config)?;
             }
             let stop = Arc::new(AtomicBool::new(false));
             let flag = stop.clone();
@@ -469,11 +470,20 @@ fn default_run_dir(config: &std::path::Path, seed: Option<u64>) -> PathBuf {
     })
 }
 
-/// The resolved config, stored in the run directory (atomically: tmp file + rename).
-fn write_config(run_dir: &std::path::Path, exp: &Experiment) -> Result<(), Failure> {
-    std::fs::create_dir_all(run_dir).map_err(|e| fail(1, format!("{}: {e}", run_dir.display())))?;
-    let tmp = run_dir.join(".config.yaml.tmp");
-    std::fs::write(&tmp, config::to_yaml(exp))
-        .map_err(|e| fail(1, format!("{}: {e}", tmp.display())))?;
-    std::fs::rename(&tmp, run_dir.join("config.yaml")).map_err(|e| fail(1, e))
+/// The resolved config, stored in the run directory (atomically). A run directory named by
+/// `--run-dir` that cannot be created is bad input (exit 2); other failures exit 1.
+fn write_config(run_dir: &std::path::Path, given: bool, exp: &Experiment) -> Result<(), Failure> {
+    std::fs::create_dir_all(run_dir).map_err(|e| {
+        let (code, arg) = if given { (2, "--run-dir ") } else { (1, "") };
+        fail(
+            code,
+            format!(
+                "{arg}{}: cannot create the run directory: {e}",
+                run_dir.display()
+            ),
+        )
+    })?;
+    let path = run_dir.join("config.yaml");
+    hwmrl::checkpoint::write_atomic(&path, config::to_yaml(exp).as_bytes())
+        .map_err(|e| fail(1, format!("{}: {e}", path.display())))
 }

@@ -34,6 +34,11 @@ pub enum TrainError {
     Checkpoint(#[from] CheckpointError),
     #[error(transparent)]
     Log(#[from] LogError),
+    #[error("{path}: the run directory does not take writes: {source}")]
+    RunDir {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{0}")]
     Io(String),
     #[error("training stopped at update {update}: {source}; the last good checkpoint is {last_checkpoint}")]
@@ -115,6 +120,7 @@ impl From<&EpisodeRecord> for EpisodeRecordState {
 
 /// Train the experiment's agent on its env.
 pub fn train(exp: &Experiment, opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
+    probe_run_dir(&opts.run_dir)?;
     let stage = if opts.resume {
         resume_stage(&opts.run_dir)?
     } else {
@@ -135,6 +141,20 @@ pub fn train(exp: &Experiment, opts: &TrainOptions) -> Result<TrainSummary, Trai
 fn resume_stage(run_dir: &Path) -> Result<usize, TrainError> {
     let state: TrainerState = checkpoint::load_state(&checkpoint::latest(run_dir)?)?;
     Ok(state.curriculum.stage)
+}
+
+/// Create the run directory and write to it once, so that an unwritable directory or a full
+/// disk fails here rather than at the first checkpoint.
+fn probe_run_dir(run_dir: &Path) -> Result<(), TrainError> {
+    let failed = |source| TrainError::RunDir {
+        path: run_dir.to_path_buf(),
+        source,
+    };
+    std::fs::create_dir_all(run_dir).map_err(failed)?;
+    let probe = run_dir.join(".write-probe.tmp");
+    let written = checkpoint::write_synced(&probe, &[0; 4096]);
+    let removed = std::fs::remove_file(&probe);
+    written.and(removed).map_err(failed)
 }
 
 struct Job<'a> {
@@ -171,8 +191,6 @@ impl<'a, A: Agent> Trainer<'a, A> {
         mut venv: VecEnv,
         model: A,
     ) -> Result<Self, TrainError> {
-        let io = |e: std::io::Error| TrainError::io(&opts.run_dir, e);
-        std::fs::create_dir_all(&opts.run_dir).map_err(io)?;
         let mut optim = crate::adam::Adam::new(exp.trainer.adam_eps as f32).init();
         let mut memory = model.new_memory(venv.num_envs());
         let n = venv.num_envs();
