@@ -233,7 +233,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
             };
             let loaded: Loaded<Experiment> = config::load(&config_path, &sets)?;
             if !resuming {
-                if run_dir.join("checkpoints").exists() {
+                // Without a checkpoint a run directory holds nothing to resume: start over.
+                if hwmrl::checkpoint::exists(&run_dir) {
                     return Err(fail(
                         2,
                         format!(
