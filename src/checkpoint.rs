@@ -84,8 +84,7 @@ fn sync_dir(dir: &Path) -> std::io::Result<()> {
 }
 
 /// Write checkpoint `name` (`update-NNNNNN`), point `latest` at it, then delete all but the
-/// `keep` newest, leftovers of interrupted saves, and checkpoints newer than `name` (which a
-/// resume from an older one abandoned).
+/// `keep` newest and those newer than `name` (which a resume from an older one abandoned).
 pub fn save<M: Module, S: Serialize>(
     run_dir: &Path,
     name: &str,
@@ -124,7 +123,7 @@ pub fn save<M: Module, S: Serialize>(
     sync_dir(&dir).map_err(io(&dir))?;
     let latest = dir.join("latest");
     write_atomic(&latest, name.as_bytes()).map_err(io(&latest))?;
-    prune(&dir, name, keep.max(1))?;
+    prune(&dir, name, keep)?;
     Ok(final_dir)
 }
 
@@ -134,13 +133,13 @@ fn update_of(name: &str) -> Option<u64> {
 }
 
 fn prune(dir: &Path, current: &str, keep: usize) -> Result<(), CheckpointError> {
+    let keep = keep.max(1);
     let current = update_of(current).unwrap_or(u64::MAX);
     let mut kept = Vec::new();
     for name in entries(dir)? {
         match update_of(&name) {
             Some(update) if update <= current => kept.push((update, name)),
             Some(_) => discard(dir, &name)?,
-            None if name.starts_with('.') && name.ends_with(".tmp") => remove(&dir.join(name))?,
             None => {}
         }
     }
@@ -151,9 +150,36 @@ fn prune(dir: &Path, current: &str, keep: usize) -> Result<(), CheckpointError> 
     Ok(())
 }
 
+/// Finish what a killed run left undone: remove its `.NAME.tmp` files and directories, and
+/// prune around `latest` as its last save would have (a finished run that is resumed saves
+/// nothing that would). A broken `latest` is left for loading to report.
+pub fn tidy(run_dir: &Path, keep: usize) -> Result<(), CheckpointError> {
+    let dir = checkpoints_dir(run_dir);
+    for d in [run_dir, &dir] {
+        for name in entries(d)? {
+            if name.starts_with('.') && name.ends_with(".tmp") {
+                remove(&d.join(name))?;
+            }
+        }
+    }
+    match latest(run_dir) {
+        Ok(ckpt) => prune(
+            &dir,
+            &ckpt.file_name().unwrap_or_default().to_string_lossy(),
+            keep,
+        ),
+        Err(_) => Ok(()),
+    }
+}
+
+/// The names in `dir`; none if it does not exist.
 fn entries(dir: &Path) -> Result<Vec<String>, CheckpointError> {
     let mut names = Vec::new();
-    for entry in std::fs::read_dir(dir).map_err(io(dir))? {
+    let read = match std::fs::read_dir(dir) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(names),
+        read => read.map_err(io(dir))?,
+    };
+    for entry in read {
         names.push(
             entry
                 .map_err(io(dir))?

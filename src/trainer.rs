@@ -120,7 +120,7 @@ impl From<&EpisodeRecord> for EpisodeRecordState {
 
 /// Train the experiment's agent on its env.
 pub fn train(exp: &Experiment, opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
-    probe_run_dir(&opts.run_dir)?;
+    prepare_run_dir(&opts.run_dir, exp.trainer.keep_checkpoints)?;
     let stage = if opts.resume {
         resume_stage(&opts.run_dir)?
     } else {
@@ -144,8 +144,8 @@ fn resume_stage(run_dir: &Path) -> Result<usize, TrainError> {
 }
 
 /// Create the run directory and write to it once, so that an unwritable directory or a full
-/// disk fails here rather than at the first checkpoint.
-fn probe_run_dir(run_dir: &Path) -> Result<(), TrainError> {
+/// disk fails here rather than at the first checkpoint; tidy what a killed run left.
+fn prepare_run_dir(run_dir: &Path, keep: usize) -> Result<(), TrainError> {
     let failed = |source| TrainError::RunDir {
         path: run_dir.to_path_buf(),
         source,
@@ -154,7 +154,8 @@ fn probe_run_dir(run_dir: &Path) -> Result<(), TrainError> {
     let probe = run_dir.join(".write-probe.tmp");
     let written = checkpoint::write_synced(&probe, &[0; 4096]);
     let removed = std::fs::remove_file(&probe);
-    written.and(removed).map_err(failed)
+    written.and(removed).map_err(failed)?;
+    Ok(checkpoint::tidy(run_dir, keep)?)
 }
 
 struct Job<'a> {

@@ -93,7 +93,7 @@ fn wait_for(child: &mut Child, ready: impl Fn() -> bool) {
 }
 
 /// Kill while a checkpoint is being written. A leftover of an earlier kill may be there at the
-/// start: the first save sweeps it, so the one after is this process's own.
+/// start: start-up sweeps it, so one seen after the first save is this process's own.
 fn kill_mid_checkpoint(mut child: Child, run: &Path) -> bool {
     let start = latest_name(run);
     wait_for(&mut child, || {
@@ -171,12 +171,10 @@ fn assert_finished(run: &Path, reference: &[serde_json::Value]) {
     );
     let latest = checkpoint::latest(run).unwrap();
     assert_eq!(assert_complete(&latest), UPDATES);
-    let mut left: Vec<String> = std::fs::read_dir(checkpoint::checkpoints_dir(run))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .collect();
-    left.sort();
-    assert_eq!(left, ["latest", "update-000039", "update-000040"]);
+    assert_eq!(
+        checkpoint_names(run),
+        ["latest", "update-000039", "update-000040"]
+    );
 }
 
 fn run_to_end(config: &Path, run: &Path) {
@@ -285,6 +283,43 @@ fn a_run_killed_at_random_moments_resumes_from_its_latest_checkpoint() {
         rounds < 3 || mid_checkpoint > 0,
         "no kill landed mid-checkpoint"
     );
+}
+
+fn checkpoint_names(run: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(checkpoint::checkpoints_dir(run))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn a_resume_tidies_what_a_killed_save_left() {
+    let tmp = common::tempdir();
+    let config = write_config(tmp.path());
+    let run = tmp.path().join("run");
+    let out = train(&config, &run)
+        .args(["--updates", "3"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let dir = checkpoint::checkpoints_dir(&run);
+    // Killed before pruning, mid-save, and after saving a checkpoint `latest` never named.
+    copy_dir(&dir.join("update-000002"), &dir.join("update-000001"));
+    copy_dir(&dir.join("update-000003"), &dir.join(".update-000004.tmp"));
+    copy_dir(&dir.join("update-000003"), &dir.join("update-000009"));
+    std::fs::write(run.join(".metrics.jsonl.tmp"), "{").unwrap();
+    let out = train(&config, &run)
+        .args(["--updates", "0"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(
+        checkpoint_names(&run),
+        ["latest", "update-000002", "update-000003"]
+    );
+    assert!(!run.join(".metrics.jsonl.tmp").exists());
 }
 
 fn copy_dir(from: &Path, to: &Path) {
