@@ -54,6 +54,17 @@ fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+fn succeed(cmd: &mut Command) -> Output {
+    let out = cmd.output().unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    out
+}
+
+/// `train` for `updates` updates (a resume when `run` has a checkpoint).
+fn short_run(config: &Path, run: &Path, updates: &str) {
+    succeed(train(config, run).args(["--updates", updates]));
+}
+
 /// Wait for a child that was killed, or that finished first; `true` if it finished.
 fn reap(child: Child) -> bool {
     let out = child.wait_with_output().unwrap();
@@ -178,8 +189,7 @@ fn assert_finished(run: &Path, reference: &[serde_json::Value]) {
 }
 
 fn run_to_end(config: &Path, run: &Path) {
-    let out = train(config, run).output().unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
+    let out = succeed(&mut train(config, run));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains(&format!("finished after {UPDATES} updates")),
@@ -299,22 +309,14 @@ fn a_resume_tidies_what_a_killed_save_left() {
     let tmp = common::tempdir();
     let config = write_config(tmp.path());
     let run = tmp.path().join("run");
-    let out = train(&config, &run)
-        .args(["--updates", "3"])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
+    short_run(&config, &run, "3");
     let dir = checkpoint::checkpoints_dir(&run);
     // Killed before pruning, mid-save, and after saving a checkpoint `latest` never named.
     copy_dir(&dir.join("update-000002"), &dir.join("update-000001"));
     copy_dir(&dir.join("update-000003"), &dir.join(".update-000004.tmp"));
     copy_dir(&dir.join("update-000003"), &dir.join("update-000009"));
     std::fs::write(run.join(".metrics.jsonl.tmp"), "{").unwrap();
-    let out = train(&config, &run)
-        .args(["--updates", "0"])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
+    short_run(&config, &run, "0");
     assert_eq!(
         checkpoint_names(&run),
         ["latest", "update-000002", "update-000003"]
@@ -424,11 +426,7 @@ fn a_damaged_checkpoint_fails_with_one_error_naming_the_file() {
     let tmp = common::tempdir();
     let config = write_config(tmp.path());
     let good = tmp.path().join("good");
-    let out = train(&config, &good)
-        .args(["--updates", "2"])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
+    short_run(&config, &good, "2");
     assert!(checkpoint::latest(&good).unwrap().ends_with(CKPT));
     for (i, damage) in DAMAGES.iter().enumerate() {
         let run = tmp.path().join(format!("damaged-{i}"));
@@ -500,11 +498,7 @@ fn a_full_disk_fails_at_start_with_one_error() {
     assert_one_error(&out, &fresh.join("config.yaml"), "a fresh run");
 
     let run = tmp.path().join("run");
-    let out = train(&config, &run)
-        .args(["--updates", "1"])
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", stderr(&out));
+    short_run(&config, &run, "1");
     let metrics = std::fs::read(run.join("metrics.jsonl")).unwrap();
     let out = train_with_file_limit(&config, &run, 0);
     assert_one_error(&out, &run, "a resume");
