@@ -1,6 +1,7 @@
-//! Where training scalars go: TensorBoard event files (behind this one module, since
-//! tensorboard-rs's text and hparams calls panic) and `metrics.jsonl`, one JSON object per
-//! logged update with the same scalars.
+//! Where training scalars go: TensorBoard event files and `metrics.jsonl`, one JSON object per
+//! logged update with the same scalars. The event files are written here, with tensorboard-rs's
+//! record framing only: its writer panics on a write error (a full disk) in a background
+//! thread, and its text and hparams calls panic.
 //!
 //! On resume, `metrics.jsonl` is cut back to the checkpoint's update, so a run killed at any
 //! point has one line per logged update. The event files are left alone: a resume re-logs the
@@ -10,8 +11,9 @@ use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
 
-use tensorboard_rs::summary_writer::SummaryWriter;
+use tensorboard_rs::record_writer::RecordWriter;
 
 #[derive(Debug, thiserror::Error)]
 #[error("{path}: {source}")]
@@ -28,7 +30,7 @@ fn at(path: &Path) -> impl FnOnce(std::io::Error) -> LogError + '_ {
 }
 
 pub struct Logger {
-    tensorboard: Option<SummaryWriter>,
+    tensorboard: Option<EventFile>,
     jsonl: BufWriter<File>,
     jsonl_path: PathBuf,
 }
@@ -48,7 +50,7 @@ impl Logger {
         let tensorboard = if tensorboard {
             let dir = run_dir.join("tensorboard");
             std::fs::create_dir_all(&dir).map_err(at(&dir))?;
-            Some(SummaryWriter::new(dir))
+            Some(EventFile::create(&dir)?)
         } else {
             None
         };
@@ -76,7 +78,7 @@ impl Logger {
                 serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, Into::into),
             );
             if let (Some(tb), true) = (self.tensorboard.as_mut(), v.is_finite()) {
-                tb.add_scalar(k, v as f32, step as usize);
+                tb.scalar(k, v as f32, step)?;
             }
         }
         writeln!(self.jsonl, "{}", serde_json::Value::Object(row)).map_err(at(&self.jsonl_path))?;
@@ -85,7 +87,7 @@ impl Logger {
 
     pub fn flush(&mut self) -> Result<(), LogError> {
         if let Some(tb) = self.tensorboard.as_mut() {
-            tb.flush();
+            tb.flush()?;
         }
         self.jsonl.flush().map_err(at(&self.jsonl_path))
     }
@@ -126,4 +128,122 @@ fn truncate_after(path: &Path, update: usize) -> Result<(), LogError> {
 fn logged_update(line: &[u8]) -> Option<usize> {
     let row: serde_json::Value = serde_json::from_slice(line.strip_suffix(b"\n")?).ok()?;
     row.get("update")?.as_u64()?.try_into().ok()
+}
+
+/// A TensorBoard event file: TFRecords of `Event` protobufs.
+struct EventFile {
+    records: RecordWriter<BufWriter<File>>,
+    path: PathBuf,
+}
+
+impl EventFile {
+    /// A new file in `dir`, named as TensorBoard's writers name theirs.
+    fn create(dir: &Path) -> Result<Self, LogError> {
+        let secs = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        let name = format!(
+            "events.out.tfevents.{secs:010}.hwmrl.{}.0",
+            std::process::id()
+        );
+        let path = dir.join(name);
+        let file = File::create(&path).map_err(at(&path))?;
+        let mut events = Self {
+            records: RecordWriter::new(BufWriter::new(file)),
+            path,
+        };
+        events.write(&event(0, 3, b"brain.Event:2"))?;
+        Ok(events)
+    }
+
+    fn scalar(&mut self, tag: &str, value: f32, step: u64) -> Result<(), LogError> {
+        self.write(&event(step, 5, &scalar_summary(tag, value)))
+    }
+
+    fn write(&mut self, event: &[u8]) -> Result<(), LogError> {
+        self.records.write(event).map_err(at(&self.path))
+    }
+
+    fn flush(&mut self) -> Result<(), LogError> {
+        self.records.flush().map_err(at(&self.path))
+    }
+}
+
+/// An `Event`: `wall_time` (1), `step` (2, left out at 0 as proto3 does) and one field of
+/// `what` (3 `file_version`, 5 `summary`).
+fn event(step: u64, what: u32, bytes: &[u8]) -> Vec<u8> {
+    let wall_time = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
+    let mut out = vec![1 << 3 | 1];
+    out.extend(wall_time.to_le_bytes());
+    if step != 0 {
+        out.push(2 << 3);
+        varint(&mut out, step);
+    }
+    length_delimited(&mut out, what, bytes);
+    out
+}
+
+/// A `Summary` of one `Value`: `tag` (1) and `simple_value` (2).
+fn scalar_summary(tag: &str, value: f32) -> Vec<u8> {
+    let mut v = Vec::new();
+    length_delimited(&mut v, 1, tag.as_bytes());
+    v.push(2 << 3 | 5);
+    v.extend(value.to_le_bytes());
+    let mut summary = Vec::new();
+    length_delimited(&mut summary, 1, &v);
+    summary
+}
+
+fn length_delimited(out: &mut Vec<u8>, field: u32, bytes: &[u8]) {
+    varint(out, u64::from(field) << 3 | 2);
+    varint(out, bytes.len() as u64);
+    out.extend(bytes);
+}
+
+fn varint(out: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        out.push(v as u8 | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tensorboard_rs::summary_writer::SummaryWriter;
+
+    /// The events of a file, their wall times zeroed.
+    fn events(dir: &Path) -> Vec<Vec<u8>> {
+        let entry = std::fs::read_dir(dir).unwrap().next().unwrap().unwrap();
+        let bytes = std::fs::read(entry.path()).unwrap();
+        let mut rest = &bytes[..];
+        let mut out = Vec::new();
+        while !rest.is_empty() {
+            let len = u64::from_le_bytes(rest[..8].try_into().unwrap()) as usize;
+            let mut event = rest[12..12 + len].to_vec();
+            assert_eq!(event[0], 1 << 3 | 1, "wall_time first");
+            event[1..9].fill(0);
+            out.push(event);
+            rest = &rest[16 + len..];
+        }
+        out
+    }
+
+    #[test]
+    fn event_files_match_tensorboard_rs() {
+        let (ours, theirs) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let scalars = [("train/loss", 0.25, 32), ("rollout/ep_rew_mean", 0.0, 300)];
+        let mut writer = SummaryWriter::new(theirs.path());
+        let mut file = EventFile::create(ours.path()).unwrap();
+        for &(tag, value, step) in &scalars {
+            writer.add_scalar(tag, value, step as usize);
+            file.scalar(tag, value, step).unwrap();
+        }
+        drop(writer);
+        file.flush().unwrap();
+        assert_eq!(events(ours.path()), events(theirs.path()));
+    }
 }

@@ -476,8 +476,7 @@ fn a_run_directory_that_cannot_be_created_is_bad_input() {
 
 /// `train` with files limited to `blocks` of 512 bytes: writes beyond fail with EFBIG, as
 /// writes to a full disk fail with ENOSPC (SIGXFSZ, which would kill it, is ignored).
-fn train_with_file_limit(config: &Path, run: &Path, blocks: u32) -> Output {
-    let train = train(config, run);
+fn with_file_limit(train: &Command, blocks: u32) -> Output {
     Command::new("sh")
         .arg("-c")
         .arg(format!(
@@ -494,13 +493,13 @@ fn a_full_disk_fails_at_start_with_one_error() {
     let tmp = common::tempdir();
     let config = write_config(tmp.path());
     let fresh = tmp.path().join("fresh");
-    let out = train_with_file_limit(&config, &fresh, 0);
+    let out = with_file_limit(&train(&config, &fresh), 0);
     assert_one_error(&out, &fresh.join("config.yaml"), "a fresh run");
 
     let run = tmp.path().join("run");
     short_run(&config, &run, "1");
     let metrics = std::fs::read(run.join("metrics.jsonl")).unwrap();
-    let out = train_with_file_limit(&config, &run, 0);
+    let out = with_file_limit(&train(&config, &run), 0);
     assert_one_error(&out, &run, "a resume");
     assert!(
         stderr(&out).contains("does not take writes"),
@@ -517,11 +516,16 @@ fn a_disk_filling_up_mid_run_fails_with_one_error_naming_the_file() {
     let config = write_config(tmp.path());
     let run = tmp.path().join("run");
     // 16 KiB: room for the config and the first log lines, not for the model (~40 KiB).
-    let out = train_with_file_limit(&config, &run, 32);
+    let out = with_file_limit(&train(&config, &run), 32);
     let model = checkpoint::checkpoints_dir(&run).join(".update-000001.tmp/model.bpk");
     assert_one_error(&out, &model, "the first checkpoint");
     assert!(matches!(
         checkpoint::latest(&run),
         Err(CheckpointError::Missing(_))
     ));
+    // Without checkpoints the log files reach the limit (tensorboard-rs's writer panicked).
+    let logs = tmp.path().join("logs");
+    let mut cmd = train(&config, &logs);
+    cmd.args(["--set", "trainer.checkpoint_every=1000"]);
+    assert_one_error(&with_file_limit(&cmd, 32), &logs, "the logs");
 }
