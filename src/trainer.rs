@@ -19,7 +19,7 @@ use crate::checkpoint::{self, CheckpointError};
 use crate::config::Experiment;
 use crate::curriculum::{stage_env, CurriculumState};
 use crate::env_factory::{make_vec_env, EnvBuildError};
-use crate::logging::Logger;
+use crate::logging::{LogError, Logger};
 use crate::ppo::{self, Schedules};
 use crate::progress::ProgressReporter;
 use crate::rollout::Rollout;
@@ -34,6 +34,13 @@ pub enum TrainError {
     Agent(#[from] hwmrl_agents::BuildError),
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
+    #[error(transparent)]
+    Log(#[from] LogError),
+    #[error("{path}: the run directory does not take writes: {source}")]
+    RunDir {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{0}")]
     Io(String),
     #[error("training stopped at update {update}: {source}; the last good checkpoint is {last_checkpoint}")]
@@ -115,6 +122,7 @@ impl From<&EpisodeRecord> for EpisodeRecordState {
 
 /// Train the experiment's agent on its env.
 pub fn train(exp: &Experiment, opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
+    prepare_run_dir(&opts.run_dir, exp.trainer.keep_checkpoints)?;
     let stage = if opts.resume {
         resume_stage(&opts.run_dir)?
     } else {
@@ -137,6 +145,21 @@ pub fn train(exp: &Experiment, opts: &TrainOptions) -> Result<TrainSummary, Trai
 fn resume_stage(run_dir: &Path) -> Result<usize, TrainError> {
     let state: TrainerState = checkpoint::load_state(&checkpoint::latest(run_dir)?)?;
     Ok(state.curriculum.stage)
+}
+
+/// Create the run directory and write to it once, so that an unwritable directory or a full
+/// disk fails here rather than at the first checkpoint; tidy what a killed run left.
+fn prepare_run_dir(run_dir: &Path, keep: usize) -> Result<(), TrainError> {
+    let failed = |source| TrainError::RunDir {
+        path: run_dir.to_path_buf(),
+        source,
+    };
+    std::fs::create_dir_all(run_dir).map_err(failed)?;
+    let probe = run_dir.join(".write-probe.tmp");
+    let written = checkpoint::write_synced(&probe, &[0; 4096]);
+    let removed = std::fs::remove_file(&probe);
+    written.and(removed).map_err(failed)?;
+    Ok(checkpoint::tidy(run_dir, keep)?)
 }
 
 struct Job<'a> {
@@ -173,8 +196,6 @@ impl<'a, A: Agent> Trainer<'a, A> {
         mut venv: VecEnv,
         model: A,
     ) -> Result<Self, TrainError> {
-        let io = |e: std::io::Error| TrainError::io(&opts.run_dir, e);
-        std::fs::create_dir_all(&opts.run_dir).map_err(io)?;
         let mut optim = crate::adam::Adam::new(exp.trainer.adam_eps as f32).init();
         let mut memory = model.new_memory(venv.num_envs());
         let n = venv.num_envs();
@@ -207,7 +228,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             };
             (model, state, None)
         };
-        let logger = Logger::open(&opts.run_dir, exp.logging.tensorboard).map_err(io)?;
+        let logger = Logger::open(&opts.run_dir, exp.logging.tensorboard, state.update)?;
         Ok(Self {
             exp,
             opts,
@@ -295,8 +316,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             );
             if self.state.update % self.exp.logging.log_every == 0 || self.state.update == last {
                 self.logger
-                    .log(self.state.env_steps, self.state.update, &scalars)
-                    .map_err(|e| TrainError::Io(e.to_string()))?;
+                    .log(self.state.env_steps, self.state.update, &scalars)?;
             }
             progress.update(self.state.env_steps, &scalars);
 
@@ -455,6 +475,8 @@ impl<'a, A: Agent> Trainer<'a, A> {
     fn checkpoint(&mut self) -> Result<(), TrainError> {
         self.state.env = self.venv.snapshot();
         self.state.memory = self.memory.snapshot();
+        // Synced first, so that after a power loss the log still reaches this checkpoint.
+        self.logger.sync()?;
         let name = format!("update-{:06}", self.state.update);
         let path = checkpoint::save(
             &self.opts.run_dir,
