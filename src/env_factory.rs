@@ -2,7 +2,7 @@
 
 use hwmrl_envs::cartpole::CartPole;
 use hwmrl_envs::nav::{NavEnv, NavError};
-use hwmrl_envs::{Env, VecEnv, VecEnvError};
+use hwmrl_envs::{Env, EnvError, VecEnv, VecEnvError};
 
 use crate::config::{EnvConfig, Invalid};
 
@@ -12,6 +12,14 @@ pub enum EnvBuildError {
     Nav(#[from] NavError),
     #[error("env: {0}")]
     VecEnv(#[from] VecEnvError),
+}
+
+impl From<EnvError> for EnvBuildError {
+    fn from(e: EnvError) -> Self {
+        match e {
+            EnvError::Nav(e) => EnvBuildError::Nav(e),
+        }
+    }
 }
 
 impl EnvBuildError {

@@ -1,5 +1,5 @@
 //! Before anything runs: load and validate an experiment, then build what it describes — an env
-//! for every curriculum stage and the agent on the env's spaces — so that what only
+//! for every curriculum stage, reset once, and the agent on the env's spaces — so that what only
 //! construction finds (an obstacle count a scene cannot hold, an agent that does not fit the
 //! env, a stage that changes the observations the agent was built for) is a located config
 //! error like the loader's, and no command has written anything yet. `train`, `eval`, `replay`
@@ -10,10 +10,11 @@ use std::path::Path;
 use burn::prelude::*;
 use hwmrl_agents::{Agent, Spaces, WithAgent};
 use hwmrl_envs::check::Invalid;
+use hwmrl_envs::ObsBatch;
 
 use crate::config::{self, ConfigError, EnvConfig, Experiment, Loaded};
 use crate::curriculum::stage_env;
-use crate::env_factory::make_env;
+use crate::env_factory::{make_env, EnvBuildError};
 
 /// Load `path` with `sets`, validate it, and build its envs and agent once.
 pub fn load(path: &Path, sets: &[String]) -> Result<Loaded<Experiment>, ConfigError> {
@@ -24,11 +25,11 @@ pub fn load(path: &Path, sets: &[String]) -> Result<Loaded<Experiment>, ConfigEr
 
 /// Build one env of every stage and the agent; an error's key is the config key to blame.
 pub fn check(exp: &Experiment) -> Result<(), Invalid> {
-    let base = spaces_of(&exp.env).map_err(|e| e.under("env"))?;
+    let base = spaces_of(&exp.env, exp.seed).map_err(|e| e.under("env"))?;
     for i in 0..exp.curriculum.stages.len() {
         let env = stage_env(&exp.env, &exp.curriculum, i)?;
         let key = format!("curriculum.stages.{i}.env");
-        let spaces = spaces_of(&env).map_err(|e| e.under(&key))?;
+        let spaces = spaces_of(&env, exp.seed).map_err(|e| e.under(&key))?;
         if spaces != base {
             return Err(Invalid::new(
                 key,
@@ -42,9 +43,13 @@ pub fn check(exp: &Experiment) -> Result<(), Invalid> {
         .map_err(|e| Invalid::new("agent.name", e.to_string()))
 }
 
-/// The spaces of one env built from `cfg`; the error's key is relative to the env section.
-fn spaces_of(cfg: &EnvConfig) -> Result<Spaces, Invalid> {
-    let env = make_env(cfg).map_err(|e| e.invalid())?;
+/// The spaces of one env built from `cfg` and reset once (which samples a scene and an
+/// episode); the error's key is relative to the env section.
+fn spaces_of(cfg: &EnvConfig, seed: u64) -> Result<Spaces, Invalid> {
+    let mut env = make_env(cfg).map_err(|e| e.invalid())?;
+    let mut obs = ObsBatch::zeros(env.observation_space(), 1);
+    env.reset(Some(seed), &mut obs.row_mut(0))
+        .map_err(|e| EnvBuildError::from(e).invalid())?;
     Ok(Spaces {
         obs: env.observation_space().clone(),
         action: env.action_space().clone(),

@@ -314,14 +314,16 @@ impl<'a, A: Agent> Trainer<'a, A> {
                 "curriculum/stage".into(),
                 self.state.curriculum.stage as f64,
             );
-            if self.state.update % self.exp.logging.log_every == 0 || self.state.update == last {
+            if self.state.update.is_multiple_of(self.exp.logging.log_every)
+                || self.state.update == last
+            {
                 self.logger
                     .log(self.state.env_steps, self.state.update, &scalars)?;
             }
             progress.update(self.state.env_steps, &scalars);
 
             interrupted = self.opts.stop.load(Ordering::SeqCst);
-            if self.state.update % cfg.checkpoint_every == 0
+            if self.state.update.is_multiple_of(cfg.checkpoint_every)
                 || self.state.update == last
                 || interrupted
             {

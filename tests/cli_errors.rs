@@ -318,6 +318,12 @@ const CASES: &[Case] = &[
         expect: "exp.yaml:4: curriculum.stages.0.env.nav: unknown key",
     },
     Case {
+        name: "a map as a map key (found by the fuzz test: it panicked)",
+        files: &[("exp.yaml", "? ? nav:\n")],
+        args: &[],
+        expect: "exp.yaml:1: ",
+    },
+    Case {
         name: "--set through a number",
         files: &[("exp.yaml", GOOD)],
         args: &["--set", "trainer.n_steps.x=1"],

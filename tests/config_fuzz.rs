@@ -15,6 +15,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
 use std::time::Instant;
 
+use hwmrl::config::loader::children;
 use proptest::prelude::*;
 use proptest::sample::{select, Index};
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestRng, TestRunner};
@@ -49,19 +50,7 @@ fn shipped() -> &'static [Shipped] {
 }
 
 fn collect_paths(node: &Value, path: &str, out: &mut Vec<String>) {
-    let children: Vec<(String, &Value)> = match node {
-        Value::Mapping(m) => m
-            .iter()
-            .filter_map(|(k, v)| Some((k.as_str()?.to_owned(), v)))
-            .collect(),
-        Value::Sequence(s) => s
-            .iter()
-            .enumerate()
-            .map(|(i, v)| (i.to_string(), v))
-            .collect(),
-        _ => return,
-    };
-    for (segment, child) in children {
+    for (segment, child) in children(node) {
         let child_path = if path.is_empty() {
             segment
         } else {

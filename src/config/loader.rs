@@ -201,16 +201,18 @@ impl Tree {
         }
     }
 
-    /// An error about `key`, placed where it (or an ancestor) was set, else at the top
-    /// file's first line (a key no file names, e.g. a tagged YAML key).
-    fn error_at(&self, top: &str, key: &str, message: String) -> ConfigError {
-        let fallback = Source {
+    /// Where `key` (or an ancestor) was set, else the top file's first line (a key no file
+    /// names, e.g. a tagged YAML key, or one on a line the line scan could not read).
+    fn source(&self, top: &str, key: &str) -> Source {
+        self.locate(key).cloned().unwrap_or(Source {
             origin: top.to_owned(),
             line: Some(1),
-        };
-        self.locate(key)
-            .unwrap_or(&fallback)
-            .error(Some(key), message)
+        })
+    }
+
+    /// An error about `key`, placed by [`Tree::source`].
+    fn error_at(&self, top: &str, key: &str, message: String) -> ConfigError {
+        self.source(top, key).error(Some(key), message)
     }
 }
 
@@ -280,7 +282,11 @@ fn key_text(key: &Value) -> String {
         Value::Number(n) => n.to_string(),
         Value::Bool(b) => b.to_string(),
         Value::Null => "null".to_owned(),
-        other => to_yaml(other).trim_end().to_owned(),
+        // A complex key (a map or list as a key) has no dotted path; name it as best we can
+        // (serde_yaml cannot emit every such value).
+        other => serde_yaml::to_string(other)
+            .map(|text| text.trim_end().replace('\n', " "))
+            .unwrap_or_else(|_| format!("<{} key>", kind(other))),
     }
 }
 
@@ -436,12 +442,7 @@ fn take_includes(tree: &mut Tree, origin: &str) -> Result<Vec<(String, Source)>,
     let Some(value) = tree.value.shift_remove("include") else {
         return Ok(Vec::new());
     };
-    let source_of = |key: &str| {
-        tree.locate(key).cloned().unwrap_or(Source {
-            origin: origin.to_owned(),
-            line: None,
-        })
-    };
+    let source_of = |key: &str| tree.source(origin, key);
     let bad = |key: &str, got: &Value| {
         let message = format!(
             "must be a file name or a list of file names, got {}",
@@ -749,6 +750,19 @@ fn find_key(root: &Mapping, parent: &str, field: &str) -> String {
     }
 }
 
+/// The entries of a map or list as (path segment, value); none for a scalar.
+pub fn children(node: &Value) -> Vec<(String, &Value)> {
+    match node {
+        Value::Mapping(map) => map.iter().map(|(k, v)| (key_text(k), v)).collect(),
+        Value::Sequence(items) => items
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (i.to_string(), v))
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
 /// The paths below `node` (prefixed by `path`) of every map entry for which `hit(key, value)`
 /// holds.
 fn entries_where(
@@ -757,16 +771,7 @@ fn entries_where(
     hit: &dyn Fn(&str, &Value) -> bool,
     found: &mut Vec<String>,
 ) {
-    let children: Vec<(String, &Value)> = match node {
-        Value::Mapping(map) => map.iter().map(|(k, v)| (key_text(k), v)).collect(),
-        Value::Sequence(items) => items
-            .iter()
-            .enumerate()
-            .map(|(i, v)| (i.to_string(), v))
-            .collect(),
-        _ => return,
-    };
-    for (segment, child) in children {
+    for (segment, child) in children(node) {
         let child_path = join(path, &segment);
         if node.is_mapping() && hit(&segment, child) {
             found.push(child_path.clone());

@@ -31,6 +31,7 @@ pub struct Experiment {
 /// picks the agent; each env's own settings sit under a key of their own (`cartpole`, `nav`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "id")]
+#[allow(clippy::large_enum_variant)] // read once per run; boxing would only add noise
 pub enum EnvConfig {
     #[serde(rename = "CartPole-v1")]
     CartPole(CartPoleEnv),
@@ -341,7 +342,7 @@ impl TrainerConfig {
         positive("adam_eps", self.adam_eps)?;
         if let Some(l) = self.seq_len {
             at_least_one("seq_len", l)?;
-            check(self.n_steps % l == 0, "seq_len", || {
+            check(self.n_steps.is_multiple_of(l), "seq_len", || {
                 format!("must divide trainer.n_steps ({}), got {l}", self.n_steps)
             })?;
         }
