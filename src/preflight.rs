@@ -38,10 +38,28 @@ pub fn check(exp: &Experiment) -> Result<(), Invalid> {
             ));
         }
     }
-    exp.agent
-        .build(&base, &Device::flex(), None, Discard)
-        .map_err(|e| Invalid::new("agent.name", e.to_string()))
+    let params = exp
+        .agent
+        .build(&base, &Device::flex(), None, CountParams)
+        .map_err(|e| Invalid::new("agent.name", e.to_string()))?;
+    if params > MAX_PARAMS {
+        return Err(Invalid::new(
+            "agent",
+            format!(
+                "has {:.1}M parameters, more than the {}M this CPU framework trains (with \
+                 Adam's moments and the gradients, 16 bytes each): make its layers narrower \
+                 or the images smaller",
+                params as f64 / 1e6,
+                MAX_PARAMS / 1_000_000
+            ),
+        ));
+    }
+    Ok(())
 }
+
+/// Most parameters an agent may have: 800 MB of weights, gradients and Adam moments (the
+/// paper's setting, `resnet18_trunc` at 128², has a few million).
+pub const MAX_PARAMS: usize = 50_000_000;
 
 /// The spaces of one env built from `cfg` and reset once (which samples a scene and an
 /// episode); the error's key is relative to the env section.
@@ -57,10 +75,13 @@ fn spaces_of(cfg: &EnvConfig, seed: u64) -> Result<Spaces, Invalid> {
     })
 }
 
-/// Builds the agent and drops it.
-struct Discard;
+/// Builds the agent (its parameters stay lazy: nothing is drawn or allocated) and counts its
+/// parameters.
+struct CountParams;
 
-impl WithAgent for Discard {
-    type Output = ();
-    fn run<A: Agent>(self, _agent: A) {}
+impl WithAgent for CountParams {
+    type Output = usize;
+    fn run<A: Agent>(self, agent: A) -> usize {
+        agent.num_params()
+    }
 }

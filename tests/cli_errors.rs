@@ -318,6 +318,15 @@ const CASES: &[Case] = &[
         expect: "exp.yaml:4: curriculum.stages.0.env.nav: unknown key",
     },
     Case {
+        name: "an agent too large to train (each key in range, the product not)",
+        files: &[(
+            "exp.yaml",
+            "env: {id: nav, num_envs: 1, nav: {resolution: 512}}\nagent:\n  name: ppo_e2e\n  encoder: {mlp: 8192}\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:2: agent: has 1147.4M parameters, more than the 50M",
+    },
+    Case {
         name: "a map as a map key (found by the fuzz test: it panicked)",
         files: &[("exp.yaml", "? ? nav:\n")],
         args: &[],

@@ -96,8 +96,8 @@ impl HwmConfig {
     /// Range checks and cross-checks; keys relative to the `agent` section.
     pub fn validate(&self) -> Result<(), Invalid> {
         self.encoder.validate().map_err(|e| e.under("encoder"))?;
-        within("num_categories", self.num_categories, 1, 256)?;
-        within("sem_grid", self.sem_grid, 1, 64)?;
+        within("num_categories", self.num_categories, 1, 64)?;
+        within("sem_grid", self.sem_grid, 1, 16)?;
         // The goal node and the node the robot stands on exist from the first step.
         within("max_nodes", self.max_nodes, 2, 1024)?;
         positive("d_node", self.d_node.into())?;
