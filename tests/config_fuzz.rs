@@ -4,7 +4,7 @@
 //! ([`hwmrl::preflight::load`], what `train`, `eval` and `config` run first), or fail with one
 //! error line located at a file and line or at a `--set` argument.
 //!
-//! CI runs `HWMRL_FUZZ_CASES` cases (default 1,500) of a fixed stream; the long run, on
+//! CI runs `HWMRL_FUZZ_CASES` cases (default 3,000) of a fixed stream; the long run, on
 //! another stream: `HWMRL_FUZZ_CASES=100000 HWMRL_FUZZ_SEED=1 cargo test --release --test
 //! config_fuzz -- --nocapture`.
 
@@ -349,7 +349,7 @@ fn mutated_configs_validate_or_fail_located() {
     let cases: u32 = std::env::var("HWMRL_FUZZ_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(1_500);
+        .unwrap_or(3_000);
     let names: Vec<&str> = shipped().iter().map(|s| s.name.as_str()).collect();
     assert!(names.len() >= 5, "shipped configs: {names:?}");
     // A fixed stream by default, so CI never fails on a draw of its own; HWMRL_FUZZ_SEED
