@@ -36,6 +36,9 @@ pub enum TrainError {
     Checkpoint(#[from] CheckpointError),
     #[error(transparent)]
     Log(#[from] LogError),
+    /// A curriculum stage's env (checked when the config loaded, so not expected here).
+    #[error("{0}")]
+    Stage(#[from] hwmrl_envs::check::Invalid),
     #[error("{path}: the run directory does not take writes: {source}")]
     RunDir {
         path: PathBuf,
@@ -128,10 +131,7 @@ pub fn train(exp: &Experiment, opts: &TrainOptions) -> Result<TrainSummary, Trai
     } else {
         0
     };
-    let venv = make_vec_env(
-        &stage_env(&exp.env, &exp.curriculum, stage)
-            .map_err(|e| TrainError::Resume(e.to_string()))?,
-    )?;
+    let venv = make_vec_env(&stage_env(&exp.env, &exp.curriculum, stage)?)?;
     let spaces = Spaces {
         obs: venv.observation_space().clone(),
         action: venv.action_space().clone(),
@@ -437,8 +437,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
         let Some(stage) = self.pending_stage.take() else {
             return Ok(());
         };
-        let env_cfg = stage_env(&self.exp.env, &self.exp.curriculum, stage)
-            .map_err(|e| TrainError::Resume(e.to_string()))?;
+        let env_cfg = stage_env(&self.exp.env, &self.exp.curriculum, stage)?;
         self.venv = make_vec_env(&env_cfg)?;
         self.venv
             .reset(hwmrl_envs::splitmix64(self.exp.seed ^ stage as u64))?;

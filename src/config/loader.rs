@@ -64,15 +64,19 @@ pub struct Loaded<T> {
     /// The merged tree after `--set`, before serde defaults are filled in.
     pub resolved: Value,
     origin: String,
-    provenance: Tree,
+    provenance: Provenance,
 }
 
 impl<T> Loaded<T> {
     /// A problem found after loading (e.g. by building what the config describes), placed at
     /// the file and line that set its key, as the loader's own errors are.
     pub fn locate(&self, invalid: Invalid) -> ConfigError {
-        self.provenance
-            .error_at(&self.origin, &invalid.key, invalid.message)
+        error_at(
+            &self.provenance,
+            &self.origin,
+            &invalid.key,
+            invalid.message,
+        )
     }
 }
 
@@ -132,18 +136,16 @@ fn finish<T: DeserializeOwned + Validate>(
     for arg in sets {
         apply_set(&mut tree, arg)?;
     }
-    let resolved = Value::Mapping(tree.value.clone());
+    let resolved = Value::Mapping(tree.value);
+    let provenance = tree.provenance;
     let config: T = from_section(&resolved)
         .and_then(|config: T| config.validate().map(|()| config))
-        .map_err(|inv| tree.error_at(&origin, &inv.key, inv.message))?;
+        .map_err(|inv| error_at(&provenance, &origin, &inv.key, inv.message))?;
     Ok(Loaded {
         config,
         resolved,
         origin,
-        provenance: Tree {
-            value: Mapping::new(),
-            provenance: tree.provenance,
-        },
+        provenance,
     })
 }
 
@@ -172,7 +174,7 @@ impl Source {
 type Provenance = BTreeMap<String, Source>;
 
 /// A top-level map plus the provenance of every key in it.
-#[derive(Debug, Default, Clone)]
+#[derive(Debug, Default)]
 struct Tree {
     value: Mapping,
     provenance: Provenance,
@@ -189,31 +191,32 @@ impl Tree {
             "",
         );
     }
+}
 
-    /// The source of `key`, or of its nearest ancestor that has one.
-    fn locate(&self, key: &str) -> Option<&Source> {
-        let mut path = key;
-        loop {
-            if let Some(source) = self.provenance.get(path) {
-                return Some(source);
+/// Where `key` (or its nearest ancestor that has a source) was set, else the top file's first
+/// line (a key no file names, e.g. a tagged YAML key, or one on a line the line scan could not
+/// read).
+fn source_of(provenance: &Provenance, top: &str, key: &str) -> Source {
+    let mut path = key;
+    loop {
+        if let Some(source) = provenance.get(path) {
+            return source.clone();
+        }
+        match path.rfind('.') {
+            Some(dot) => path = &path[..dot],
+            None => {
+                return Source {
+                    origin: top.to_owned(),
+                    line: Some(1),
+                }
             }
-            path = &path[..path.rfind('.')?];
         }
     }
+}
 
-    /// Where `key` (or an ancestor) was set, else the top file's first line (a key no file
-    /// names, e.g. a tagged YAML key, or one on a line the line scan could not read).
-    fn source(&self, top: &str, key: &str) -> Source {
-        self.locate(key).cloned().unwrap_or(Source {
-            origin: top.to_owned(),
-            line: Some(1),
-        })
-    }
-
-    /// An error about `key`, placed by [`Tree::source`].
-    fn error_at(&self, top: &str, key: &str, message: String) -> ConfigError {
-        self.source(top, key).error(Some(key), message)
-    }
+/// An error about `key`, placed by [`source_of`].
+fn error_at(provenance: &Provenance, top: &str, key: &str, message: String) -> ConfigError {
+    source_of(provenance, top, key).error(Some(key), message)
 }
 
 /// Deep-merge `over` onto `base` by the include rules (maps merge key by key, anything else
@@ -303,20 +306,10 @@ fn kind(value: &Value) -> &'static str {
     }
 }
 
-/// The node at dotted `path` below `node` (map keys and list indices).
+/// The node at dotted `path` below `node` (map keys and list indices); `node` itself for `""`.
 pub fn lookup<'a>(node: &'a Value, path: &str) -> Option<&'a Value> {
-    match node {
-        Value::Mapping(map) => get(map, path),
-        _ => None,
-    }
-}
-
-/// The node at dotted `path` (map keys and list indices).
-fn get<'a>(root: &'a Mapping, path: &str) -> Option<&'a Value> {
-    let mut segments = path.split('.').filter(|s| !s.is_empty());
-    let first = segments.next()?;
-    let mut node = map_child(root, first)?;
-    for segment in segments {
+    let mut node = node;
+    for segment in path.split('.').filter(|s| !s.is_empty()) {
         node = match node {
             Value::Mapping(map) => map_child(map, segment)?,
             Value::Sequence(items) => items.get(segment.parse::<usize>().ok()?)?,
@@ -442,7 +435,7 @@ fn take_includes(tree: &mut Tree, origin: &str) -> Result<Vec<(String, Source)>,
     let Some(value) = tree.value.shift_remove("include") else {
         return Ok(Vec::new());
     };
-    let source_of = |key: &str| tree.source(origin, key);
+    let source_of = |key: &str| source_of(&tree.provenance, origin, key);
     let bad = |key: &str, got: &Value| {
         let message = format!(
             "must be a file name or a list of file names, got {}",
@@ -678,19 +671,15 @@ fn slot<'a>(node: &'a mut Value, segment: &str) -> Result<(&'a mut Value, bool),
 /// Deserialise a config section strictly; an error names the key below the section that
 /// caused it (`nav.resolution` for an env section).
 pub fn from_section<T: DeserializeOwned>(section: &Value) -> Result<T, Invalid> {
-    let root = match section {
-        Value::Mapping(map) => map.clone(),
-        _ => Mapping::new(),
-    };
-    serde_path_to_error::deserialize(section.clone()).map_err(|e| {
+    serde_path_to_error::deserialize(section).map_err(|e| {
         let parent = hwmrl_envs::check::tagged::dotted(e.path());
-        let (key, message) = describe(&root, parent, e.into_inner().to_string());
+        let (key, message) = describe(section, parent, e.into_inner().to_string());
         Invalid::new(key, message)
     })
 }
 
 /// Turn serde's message at `parent` into the full key it is about.
-fn describe(root: &Mapping, mut parent: String, mut message: String) -> (String, String) {
+fn describe(root: &Value, mut parent: String, mut message: String) -> (String, String) {
     // Inside a tagged section the error comes as "at `path`: message" (`check::tagged`).
     while let Some((path, rest)) = quoted_after(&message, "at ") {
         let Some(rest) = rest.strip_prefix(": ") else {
@@ -730,19 +719,14 @@ fn quoted_after<'a>(message: &'a str, prefix: &str) -> Option<(&'a str, &'a str)
 /// The path of unknown key `field` reported at `parent`. serde loses the
 /// path inside internally tagged enums (it buffers them), so when `field`
 /// is not a direct child, look for a unique key of that name below.
-fn find_key(root: &Mapping, parent: &str, field: &str) -> String {
+fn find_key(root: &Value, parent: &str, field: &str) -> String {
     let direct = join(parent, field);
-    if get(root, &direct).is_some() {
+    if lookup(root, &direct).is_some() {
         return direct;
     }
     let mut found = Vec::new();
-    let below = if parent.is_empty() {
-        Some(Value::Mapping(root.clone()))
-    } else {
-        get(root, parent).cloned()
-    };
-    if let Some(node) = below {
-        entries_where(&node, parent, &|key, _| key == field, &mut found);
+    if let Some(node) = lookup(root, parent) {
+        entries_where(node, parent, &|key, _| key == field, &mut found);
     }
     match found.as_slice() {
         [only] => only.clone(),
@@ -783,13 +767,9 @@ fn entries_where(
 /// For an unknown variant reported at `parent`, the key holding it: the unique child whose
 /// value is the variant name, else the unique such key further below (serde loses the path
 /// inside internally tagged enums, as for unknown keys).
-fn tag_key(root: &Mapping, parent: &str, variant: &str) -> Option<String> {
-    let node = if parent.is_empty() {
-        Value::Mapping(root.clone())
-    } else {
-        get(root, parent)?.clone()
-    };
-    let Value::Mapping(map) = &node else {
+fn tag_key(root: &Value, parent: &str, variant: &str) -> Option<String> {
+    let node = lookup(root, parent)?;
+    let Value::Mapping(map) = node else {
         return None;
     };
     let mut tags = map.iter().filter(|(_, v)| v.as_str() == Some(variant));
@@ -798,7 +778,7 @@ fn tag_key(root: &Mapping, parent: &str, variant: &str) -> Option<String> {
     }
     let mut found = Vec::new();
     let holds = |_: &str, v: &Value| v.as_str() == Some(variant);
-    entries_where(&node, "", &holds, &mut found);
+    entries_where(node, "", &holds, &mut found);
     match found.as_slice() {
         [only] => Some(only.clone()),
         _ => None,
