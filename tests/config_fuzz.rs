@@ -346,18 +346,12 @@ fn run_case(dir: &Path, case: &Case) -> Result<(), TestCaseError> {
 
 #[test]
 fn mutated_configs_validate_or_fail_located() {
-    let cases: u32 = std::env::var("HWMRL_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(3_000);
+    let cases: u32 = common::env_or("HWMRL_FUZZ_CASES", 3_000);
     let names: Vec<&str> = shipped().iter().map(|s| s.name.as_str()).collect();
     assert!(names.len() >= 5, "shipped configs: {names:?}");
     // A fixed stream by default, so CI never fails on a draw of its own; HWMRL_FUZZ_SEED
     // explores other streams.
-    let seed: u64 = std::env::var("HWMRL_FUZZ_SEED")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0);
+    let seed: u64 = common::env_or("HWMRL_FUZZ_SEED", 0);
     let mut key = [0u8; 32];
     key[..8].copy_from_slice(&seed.to_le_bytes());
     let config = Config {

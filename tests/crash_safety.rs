@@ -197,13 +197,6 @@ fn run_to_end(config: &Path, run: &Path) {
     );
 }
 
-fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
-    std::env::var(name)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
 /// A run under repeated kills; one that finishes is checked and a new one begun.
 struct Crashes {
     tmp: tempfile::TempDir,
@@ -263,8 +256,8 @@ impl Crashes {
 
 #[test]
 fn a_run_killed_at_random_moments_resumes_from_its_latest_checkpoint() {
-    let rounds: usize = env_or("HWMRL_KILL_ROUNDS", 6);
-    let mut rng = ChaCha8Rng::seed_from_u64(env_or("HWMRL_KILL_SEED", 7));
+    let rounds: usize = common::env_or("HWMRL_KILL_ROUNDS", 6);
+    let mut rng = ChaCha8Rng::seed_from_u64(common::env_or("HWMRL_KILL_SEED", 7));
     let mut crashes = Crashes::new();
     let mut mid_checkpoint = 0;
     for round in 0..rounds {

@@ -33,6 +33,15 @@ pub fn shipped_configs() -> Vec<PathBuf> {
     paths
 }
 
+/// The environment variable `name` parsed as a `T`, or `default` when unset or unparsable
+/// (the knobs of the longer runs of some tests).
+pub fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 /// A fresh temporary directory, removed when dropped.
 pub fn tempdir() -> tempfile::TempDir {
     tempfile::tempdir().expect("temp dir")
