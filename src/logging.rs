@@ -1,7 +1,8 @@
 //! Where training scalars go: TensorBoard event files and `metrics.jsonl`, one JSON object per
-//! logged update with the same scalars. The event files are written here, with tensorboard-rs's
-//! record framing only: its writer panics on a write error (a full disk) in a background
-//! thread, and its text and hparams calls panic.
+//! logged update with the same scalars. The event files are written here from tensorboard-rs's
+//! parts (its record framing, its scalar summary, tensorboard-proto's `Event`), not by its
+//! `SummaryWriter`: that panics on a write error (a full disk) in a background thread, and its
+//! text and hparams calls panic.
 //!
 //! On resume, `metrics.jsonl` is cut back to the checkpoint's update, so a run killed at any
 //! point has one line per logged update. The event files are left alone: a resume re-logs the
@@ -13,6 +14,8 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
+use protobuf::Message;
+use tensorboard_proto::event::Event;
 use tensorboard_rs::record_writer::RecordWriter;
 
 #[derive(Debug, thiserror::Error)]
@@ -152,16 +155,23 @@ impl EventFile {
             records: RecordWriter::new(BufWriter::new(file)),
             path,
         };
-        events.write(&event(0, 3, b"brain.Event:2"))?;
+        let mut first = event(0);
+        first.set_file_version("brain.Event:2".into());
+        events.write(&first)?;
         Ok(events)
     }
 
     fn scalar(&mut self, tag: &str, value: f32, step: u64) -> Result<(), LogError> {
-        self.write(&event(step, 5, &scalar_summary(tag, value)))
+        let mut e = event(step);
+        e.set_summary(tensorboard_rs::summary::scalar(tag, value));
+        self.write(&e)
     }
 
-    fn write(&mut self, event: &[u8]) -> Result<(), LogError> {
-        self.records.write(event).map_err(at(&self.path))
+    fn write(&mut self, event: &Event) -> Result<(), LogError> {
+        let bytes = event
+            .write_to_bytes()
+            .map_err(|e| at(&self.path)(std::io::Error::other(e)))?;
+        self.records.write(&bytes).map_err(at(&self.path))
     }
 
     fn flush(&mut self) -> Result<(), LogError> {
@@ -169,45 +179,16 @@ impl EventFile {
     }
 }
 
-/// An `Event`: `wall_time` (1), `step` (2, left out at 0 as proto3 does) and one field of
-/// `what` (3 `file_version`, 5 `summary`).
-fn event(step: u64, what: u32, bytes: &[u8]) -> Vec<u8> {
-    let wall_time = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64());
-    let mut out = vec![1 << 3 | 1];
-    out.extend(wall_time.to_le_bytes());
-    if step != 0 {
-        out.push(2 << 3);
-        varint(&mut out, step);
-    }
-    length_delimited(&mut out, what, bytes);
-    out
-}
-
-/// A `Summary` of one `Value`: `tag` (1) and `simple_value` (2).
-fn scalar_summary(tag: &str, value: f32) -> Vec<u8> {
-    let mut v = Vec::new();
-    length_delimited(&mut v, 1, tag.as_bytes());
-    v.push(2 << 3 | 5);
-    v.extend(value.to_le_bytes());
-    let mut summary = Vec::new();
-    length_delimited(&mut summary, 1, &v);
-    summary
-}
-
-fn length_delimited(out: &mut Vec<u8>, field: u32, bytes: &[u8]) {
-    varint(out, u64::from(field) << 3 | 2);
-    varint(out, bytes.len() as u64);
-    out.extend(bytes);
-}
-
-fn varint(out: &mut Vec<u8>, mut v: u64) {
-    while v >= 0x80 {
-        out.push(v as u8 | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
+/// An `Event` at `step`, stamped with the wall time.
+fn event(step: u64) -> Event {
+    let mut e = Event::new();
+    e.set_wall_time(
+        SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0.0, |d| d.as_secs_f64()),
+    );
+    e.set_step(step as i64);
+    e
 }
 
 #[cfg(test)]
