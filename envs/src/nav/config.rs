@@ -117,6 +117,10 @@ pub struct RewardConfig {
     pub moving_contact_penalty: f32,
     /// Subtracted on a step whose forward move was blocked by static geometry.
     pub static_contact_penalty: f32,
+    /// Subtracted when STOP ends an episode away from the goal. Above
+    /// |slack| / (1 − γ) (1.0 for habitat's slack and γ = 0.99), quitting costs more than
+    /// wandering until the time limit, so a policy cannot collapse onto STOP to save slack.
+    pub failed_stop_penalty: f32,
 }
 
 impl Default for RewardConfig {
@@ -127,6 +131,7 @@ impl Default for RewardConfig {
             progress: 1.0,
             moving_contact_penalty: 0.25,
             static_contact_penalty: 0.0,
+            failed_stop_penalty: 0.0,
         }
     }
 }
@@ -404,6 +409,7 @@ impl NavConfig {
             (r.progress, "reward.progress"),
             (r.moving_contact_penalty, "reward.moving_contact_penalty"),
             (r.static_contact_penalty, "reward.static_contact_penalty"),
+            (r.failed_stop_penalty, "reward.failed_stop_penalty"),
         ] {
             check(v.is_finite(), key, "must be a finite number")?;
         }

@@ -568,14 +568,13 @@ impl Env for NavEnv {
         let terminated = a == 0;
         let success = terminated && geo <= cfg.success_distance;
         let truncated = !terminated && ep.t >= cfg.max_steps;
-        let reward = reward::reward(
-            &cfg.reward,
-            ep.prev_geo,
-            geo,
+        let events = reward::StepEvents {
+            stopped: terminated,
             success,
             contact_moving,
             contact_static,
-        );
+        };
+        let reward = reward::reward(&cfg.reward, ep.prev_geo, geo, events);
         ep.prev_geo = geo;
         ep.stats.record(
             ep.pos.distance(old),
