@@ -3,7 +3,8 @@
 //! An experiment file may name other files under a top-level `include:` key
 //! (a string or a list of strings, relative to the including file). Includes
 //! are loaded recursively and deep-merged in list order, then the file's own
-//! keys are merged on top: maps merge key by key, anything else replaces.
+//! keys are merged on top: maps merge key by key, a null removes an inherited key (back to
+//! its default), anything else replaces.
 //! `--set a.b.c=VALUE` overrides (VALUE parsed as YAML) apply after all files.
 //! The merged tree is deserialised strictly into the caller's type and then
 //! validated; every error is one message `file:line: key.path: message`.
@@ -244,6 +245,11 @@ fn merge_maps(
     for (key, value) in over {
         let path = join(prefix, &key_text(&key));
         match (base.get_mut(&key), value) {
+            // A null over an inherited key removes it, back to its default.
+            (Some(_), Value::Null) => {
+                provenance.retain(|k, _| !in_subtree(k, &path));
+                base.remove(&key);
+            }
             (Some(Value::Mapping(inner)), Value::Mapping(value)) => {
                 if let Some(source) = over_provenance.get(&path) {
                     provenance.insert(path.clone(), source.clone());

@@ -17,11 +17,11 @@ pub fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// Every shipped config that is a whole experiment: `configs/*.yaml` and the env presets in
-/// `configs/envs/` (the other folders hold parts to include).
+/// Every shipped config that is a whole experiment: `configs/*.yaml`, the env presets in
+/// `configs/envs/` and the ablations (the other folders hold parts to include).
 pub fn shipped_configs() -> Vec<PathBuf> {
     let mut paths = Vec::new();
-    for dir in ["configs", "configs/envs"] {
+    for dir in ["configs", "configs/envs", "configs/ablations"] {
         for entry in std::fs::read_dir(workspace().join(dir)).expect("configs folder") {
             let path = entry.expect("configs entry").path();
             if path.extension().is_some_and(|e| e == "yaml") {
