@@ -98,7 +98,7 @@ pub fn evaluate(
         info: venv.info_space().clone(),
     };
     let device = Device::flex();
-    let (returns, lengths, metrics) = exp.agent.build(
+    let results = exp.agent.build(
         &spaces,
         &device,
         None,
@@ -108,33 +108,42 @@ pub fn evaluate(
             ckpt: &ckpt,
         },
     )??;
-    let mut summary = BTreeMap::new();
-    summary.insert("return".to_string(), summarize(&returns));
-    summary.insert("length".to_string(), summarize(&lengths));
-    let mut means = BTreeMap::new();
-    for (k, v) in &metrics {
-        let s = summarize(v);
-        means.insert(k.clone(), s.mean);
-        summary.insert(k.clone(), s);
-    }
-    Ok(EvalReport {
-        episodes: returns.len(),
-        seed: opts.seed,
-        policy: opts.policy,
-        mean_return: summary["return"].mean,
-        std_return: std_population(&returns),
-        mean_length: summary["length"].mean,
-        sr: means.get("success").copied(),
-        spl: means.get("spl").copied(),
-        cr: means.get("collision").copied(),
-        psc: means.get("psc").copied(),
-        metrics: means,
-        summary,
-        checkpoint: ckpt.display().to_string(),
-    })
+    Ok(EvalReport::new(results, opts, ckpt.display().to_string()))
 }
 
-type Results = (Vec<f64>, Vec<f64>, BTreeMap<String, Vec<f64>>);
+impl EvalReport {
+    /// The report of `episodes`' results (`checkpoint`: what was evaluated).
+    pub fn new(episodes: Results, opts: EvalOptions, checkpoint: String) -> Self {
+        let (returns, lengths, metrics) = episodes;
+        let mut summary = BTreeMap::new();
+        summary.insert("return".to_string(), summarize(&returns));
+        summary.insert("length".to_string(), summarize(&lengths));
+        let mut means = BTreeMap::new();
+        for (k, v) in &metrics {
+            let s = summarize(v);
+            means.insert(k.clone(), s.mean);
+            summary.insert(k.clone(), s);
+        }
+        EvalReport {
+            episodes: returns.len(),
+            seed: opts.seed,
+            policy: opts.policy,
+            mean_return: summary["return"].mean,
+            std_return: std_population(&returns),
+            mean_length: summary["length"].mean,
+            sr: means.get("success").copied(),
+            spl: means.get("spl").copied(),
+            cr: means.get("collision").copied(),
+            psc: means.get("psc").copied(),
+            metrics: means,
+            summary,
+            checkpoint,
+        }
+    }
+}
+
+/// Per counted episode: returns, lengths, and each episode metric.
+pub type Results = (Vec<f64>, Vec<f64>, BTreeMap<String, Vec<f64>>);
 
 struct Episodes<'a> {
     venv: VecEnv,
@@ -175,53 +184,64 @@ impl WithAgent for Episodes<'_> {
 
     fn run<A: Agent>(mut self, agent: A) -> Self::Output {
         let agent = checkpoint::load_model(self.ckpt, agent)?;
-        let n = self.venv.num_envs();
-        let targets: Vec<usize> = (0..n).map(|i| (self.opts.episodes + i) / n).collect();
-        let mut counts = vec![0usize; n];
-        let mut memory = agent.new_memory(n);
-        let mut starts = vec![true; n];
-        let (mut returns, mut lengths, mut metrics) =
-            (Vec::new(), Vec::new(), BTreeMap::<String, Vec<f64>>::new());
-        let mut trace = self.opts.trace.map(TraceFile::create).transpose()?;
-        let mut rng = ChaCha8Rng::seed_from_u64(hwmrl_envs::splitmix64(self.opts.seed ^ 0xe7a1));
-        memory.set_tracing(trace.is_some());
-        let mut steps = vec![0usize; n];
-        while counts.iter().zip(&targets).any(|(c, t)| c < t) {
-            let mode = match self.opts.policy {
-                EvalPolicy::Greedy => ActMode::Greedy,
-                EvalPolicy::Sample => ActMode::Sample(&mut rng),
-            };
-            let act = agent.act(self.venv.obs(), &starts, &mut memory, mode);
-            if let Some(file) = trace.as_mut() {
-                for (e, record) in memory.trace().into_iter().enumerate() {
-                    if counts[e] < targets[e] {
-                        file.write(&trace_line(e, counts[e], steps[e], record))?;
-                    }
-                }
-            }
-            self.venv.step(&act.env_actions)?;
-            for ep in self.venv.finished() {
-                if counts[ep.env] < targets[ep.env] {
-                    counts[ep.env] += 1;
-                    returns.push(ep.ret);
-                    lengths.push(ep.len as f64);
-                    for (k, v) in &ep.metrics {
-                        metrics.entry(k.to_string()).or_default().push(*v);
-                    }
-                }
-            }
-            starts = (0..n)
-                .map(|i| self.venv.terminated()[i] || self.venv.truncated()[i])
-                .collect();
-            for (s, &done) in steps.iter_mut().zip(&starts) {
-                *s = if done { 0 } else { *s + 1 };
-            }
-        }
-        if let Some(file) = trace {
-            file.finish()?;
-        }
-        Ok((returns, lengths, metrics))
+        play(&agent, &mut self.venv, self.opts)
     }
+}
+
+/// Play `opts.episodes` episodes of `agent` on `venv` (already reset), spread evenly over
+/// its envs, from fresh agent memory.
+pub fn play<A: Agent>(
+    agent: &A,
+    venv: &mut VecEnv,
+    opts: EvalOptions,
+) -> Result<Results, TrainError> {
+    let n = venv.num_envs();
+    let targets: Vec<usize> = (0..n).map(|i| (opts.episodes + i) / n).collect();
+    let mut counts = vec![0usize; n];
+    let mut memory = agent.new_memory(n);
+    let mut starts = vec![true; n];
+    let (mut returns, mut lengths, mut metrics) =
+        (Vec::new(), Vec::new(), BTreeMap::<String, Vec<f64>>::new());
+    let mut trace = opts.trace.map(TraceFile::create).transpose()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(hwmrl_envs::splitmix64(opts.seed ^ 0xe7a1));
+    memory.set_tracing(trace.is_some());
+    let mut steps = vec![0usize; n];
+    while counts.iter().zip(&targets).any(|(c, t)| c < t) {
+        let mode = match opts.policy {
+            EvalPolicy::Greedy => ActMode::Greedy,
+            EvalPolicy::Sample => ActMode::Sample(&mut rng),
+        };
+        let act = agent.act(venv.obs(), &starts, &mut memory, mode);
+        if let Some(file) = trace.as_mut() {
+            for (e, record) in memory.trace().into_iter().enumerate() {
+                if counts[e] < targets[e] {
+                    file.write(&trace_line(e, counts[e], steps[e], record))?;
+                }
+            }
+        }
+        venv.step(&act.env_actions)?;
+        agent.observe(venv.info(), &mut memory);
+        for ep in venv.finished() {
+            if counts[ep.env] < targets[ep.env] {
+                counts[ep.env] += 1;
+                returns.push(ep.ret);
+                lengths.push(ep.len as f64);
+                for (k, v) in &ep.metrics {
+                    metrics.entry(k.to_string()).or_default().push(*v);
+                }
+            }
+        }
+        starts = (0..n)
+            .map(|i| venv.terminated()[i] || venv.truncated()[i])
+            .collect();
+        for (s, &done) in steps.iter_mut().zip(&starts) {
+            *s = if done { 0 } else { *s + 1 };
+        }
+    }
+    if let Some(file) = trace {
+        file.finish()?;
+    }
+    Ok((returns, lengths, metrics))
 }
 
 /// One trace line: where it belongs, then the agent's record.

@@ -7,6 +7,7 @@
 pub mod adam;
 pub mod bench;
 pub mod checkpoint;
+pub mod collapse;
 pub mod compare;
 pub mod config;
 pub mod curriculum;
@@ -22,6 +23,7 @@ pub mod replay;
 pub mod rollout;
 pub mod stats;
 pub mod trainer;
+pub mod validation;
 
 pub use hwmrl_agents as agents;
 pub use hwmrl_envs as envs;

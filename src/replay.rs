@@ -93,6 +93,7 @@ impl WithAgent for Episode<'_> {
                 &mut obs.row_mut(0),
                 &mut info.row_mut(0),
             );
+            agent.observe(&info, &mut memory);
             if step.done() {
                 break self
                     .env

@@ -10,12 +10,13 @@ use std::time::Instant;
 use burn::optim::ModuleOptimizer;
 use burn::prelude::*;
 use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
-use hwmrl_envs::{EpisodeRecord, VecEnv, VecEnvSnapshot};
+use hwmrl_envs::{Actions, EpisodeRecord, VecEnv, VecEnvSnapshot};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{self, CheckpointError};
+use crate::collapse::{Change, CollapseDetector, RolloutShape};
 use crate::config::Experiment;
 use crate::curriculum::{stage_env, CurriculumState};
 use crate::env_factory::{make_vec_env, EnvBuildError};
@@ -187,6 +188,8 @@ struct Trainer<'a, A: Agent> {
     last_checkpoint: Option<PathBuf>,
     /// A curriculum stage reached during the last rollout, applied before the next.
     pending_stage: Option<usize>,
+    /// Not checkpointed: a resumed run that is still collapsed says so again.
+    collapse: CollapseDetector,
 }
 
 impl<'a, A: Agent> Trainer<'a, A> {
@@ -240,6 +243,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             logger,
             last_checkpoint,
             pending_stage: None,
+            collapse: CollapseDetector::default(),
         })
     }
 
@@ -267,8 +271,9 @@ impl<'a, A: Agent> Trainer<'a, A> {
 
         while self.state.update < last {
             self.apply_pending_stage()?;
+            let rollout_steps_before = self.state.env_steps;
             let rollout_start = Instant::now();
-            let (rollout, mut rollout_scalars) = self.collect_rollout()?;
+            let (rollout, mut rollout_scalars, action_counts) = self.collect_rollout()?;
             let rollout_s = rollout_start.elapsed().as_secs_f64();
             let update_start = Instant::now();
             let progress_done = (self.state.env_steps as f64 / cfg.total_steps as f64).min(1.0);
@@ -298,10 +303,14 @@ impl<'a, A: Agent> Trainer<'a, A> {
             self.model = model;
             self.state.update += 1;
             let update_s = update_start.elapsed().as_secs_f64();
+            let mut val_scalars = self.validate_if_due(rollout_steps_before)?;
 
             scalars = stats.scalars;
             scalars.append(&mut rollout_scalars);
             scalars.append(&mut self.episode_scalars());
+            self.watch_collapse(&action_counts, &mut scalars);
+            let validated = !val_scalars.is_empty();
+            scalars.append(&mut val_scalars);
             let elapsed = start.elapsed().as_secs_f64();
             scalars.insert(
                 "time/fps".into(),
@@ -316,6 +325,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             );
             if self.state.update.is_multiple_of(self.exp.logging.log_every)
                 || self.state.update == last
+                || validated
             {
                 self.logger
                     .log(self.state.env_steps, self.state.update, &scalars)?;
@@ -342,9 +352,12 @@ impl<'a, A: Agent> Trainer<'a, A> {
         })
     }
 
-    /// Run the policy for `n_steps` in every env; returns the rollout and rollout scalars
-    /// (agent diagnostics averaged over the rollout, curriculum changes).
-    fn collect_rollout(&mut self) -> Result<(Rollout, BTreeMap<String, f64>), TrainError> {
+    /// Run the policy for `n_steps` in every env; returns the rollout, rollout scalars (agent
+    /// diagnostics averaged over the rollout, curriculum changes) and how often each env
+    /// action was taken.
+    fn collect_rollout(
+        &mut self,
+    ) -> Result<(Rollout, BTreeMap<String, f64>, Vec<u64>), TrainError> {
         let cfg = &self.exp.trainer;
         let gamma = cfg.gamma as f32;
         let policy = self.model.valid();
@@ -352,6 +365,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
         let mut rollout = Rollout::new(n, policy.heads().len());
         let mut diagnostics: BTreeMap<String, (f64, usize)> = BTreeMap::new();
         let mut scalars = BTreeMap::new();
+        let mut action_counts = Vec::new();
         for _ in 0..cfg.n_steps {
             let starts = std::mem::take(&mut self.state.episode_start);
             let act = policy.act(
@@ -365,9 +379,18 @@ impl<'a, A: Agent> Trainer<'a, A> {
                 e.0 += values.iter().map(|&v| v as f64).sum::<f64>();
                 e.1 += values.len();
             }
+            if let Actions::Discrete(actions) = &act.env_actions {
+                for &a in actions {
+                    if a >= action_counts.len() {
+                        action_counts.resize(a + 1, 0);
+                    }
+                    action_counts[a] += 1;
+                }
+            }
             // The envs overwrite their observation buffer: keep the one acted on.
             let obs = self.venv.obs().clone();
             self.venv.step(&act.env_actions)?;
+            policy.observe(self.venv.info(), &mut self.memory);
             rollout.push(obs, starts, act, self.venv.info(), self.venv.rewards());
 
             let truncated: Vec<usize> = (0..n)
@@ -397,7 +420,53 @@ impl<'a, A: Agent> Trainer<'a, A> {
         for (k, (sum, count)) in diagnostics {
             scalars.insert(format!("rollout/{k}"), sum / count.max(1) as f64);
         }
-        Ok((rollout, scalars))
+        Ok((rollout, scalars, action_counts))
+    }
+
+    /// Validate the updated policy when `validation.every_steps` passed during the last
+    /// rollout ([`crate::validation`]), with the current curriculum stage.
+    fn validate_if_due(&self, before: u64) -> Result<BTreeMap<String, f64>, TrainError> {
+        let cfg = &self.exp.validation;
+        if !crate::validation::due(cfg, before, self.state.env_steps) {
+            return Ok(BTreeMap::new());
+        }
+        crate::validation::validate(
+            &self.model.valid(),
+            cfg,
+            &self.exp.env,
+            &self.exp.curriculum,
+            self.state.curriculum.stage,
+        )
+    }
+
+    /// Log `train/top_action_share` and `train/collapsed`, and say when the policy collapses
+    /// onto one action or recovers ([`crate::collapse`]).
+    fn watch_collapse(&mut self, action_counts: &[u64], scalars: &mut BTreeMap<String, f64>) {
+        let full = self.state.episodes.len() >= self.exp.trainer.stats_window;
+        let ep_len = scalars.get("rollout/ep_len_mean").copied().filter(|_| full);
+        let shape = RolloutShape::new(action_counts, ep_len);
+        let change = self.collapse.observe(&shape);
+        scalars.insert("train/top_action_share".into(), shape.top_action_share);
+        scalars.insert(
+            "train/collapsed".into(),
+            f64::from(u8::from(self.collapse.is_collapsed())),
+        );
+        let at = format!(
+            "update {}, {} env steps: top action share {:.3}, mean episode length {}",
+            self.state.update,
+            self.state.env_steps,
+            shape.top_action_share,
+            ep_len.map_or("n/a".into(), |l| format!("{l:.1}")),
+        );
+        match change {
+            Some(Change::Collapsed) => self.opts.progress.message(&format!(
+                "warning: the policy has collapsed onto one action ({at})"
+            )),
+            Some(Change::Recovered) => self.opts.progress.message(&format!(
+                "the policy has recovered from its collapse ({at})"
+            )),
+            None => {}
+        }
     }
 
     fn observe_episodes(

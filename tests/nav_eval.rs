@@ -26,8 +26,13 @@ fn hwmrl(args: &[&str]) -> String {
 
 /// `configs/hwm_nav.yaml`, one update of 2 envs x 16 steps.
 fn train_tiny(config: &str, run_dir: &Path) {
+    train_tiny_with(config, run_dir, &[]);
+}
+
+/// As `train_tiny`, with more arguments (which may lengthen the run).
+fn train_tiny_with(config: &str, run_dir: &Path, more: &[&str]) {
     let run = run_dir.to_str().unwrap();
-    hwmrl(&[
+    let mut args = vec![
         "train",
         "--config",
         config,
@@ -45,7 +50,64 @@ fn train_tiny(config: &str, run_dir: &Path) {
         "trainer.total_steps=32",
         "--set",
         "logging.progress=lines",
+    ];
+    args.extend_from_slice(more);
+    hwmrl(&args);
+}
+
+/// A run's metrics.jsonl rows, each without the keys that start with one of `drop`.
+fn metrics_without(run_dir: &Path, drop: &[&str]) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(run_dir.join("metrics.jsonl")).unwrap();
+    text.lines()
+        .map(|l| {
+            let mut row: serde_json::Value = serde_json::from_str(l).unwrap();
+            let row_map = row.as_object_mut().unwrap();
+            row_map.retain(|k, _| !drop.iter().any(|d| k.starts_with(d)));
+            row
+        })
+        .collect()
+}
+
+#[test]
+fn validation_logs_val_metrics_and_leaves_training_unchanged() {
+    let tmp = common::tempdir();
+    let three_updates = [
+        "--set",
+        "trainer.total_steps=96",
+        "--set",
+        "env.nav.max_steps=25",
+    ];
+    let (plain, validated) = (tmp.path().join("plain"), tmp.path().join("validated"));
+    train_tiny_with("configs/hwm_nav.yaml", &plain, &three_updates);
+    let mut with_val = three_updates.to_vec();
+    with_val.extend([
+        "--set",
+        "validation.every_steps=64",
+        "--set",
+        "validation.episodes=3",
     ]);
+    train_tiny_with("configs/hwm_nav.yaml", &validated, &with_val);
+
+    let rows = metrics_without(&validated, &["time/"]);
+    let val_rows: Vec<_> = rows.iter().filter(|r| r.get("val/sr").is_some()).collect();
+    assert_eq!(val_rows.len(), 1, "one validation in 96 steps at every 64");
+    assert_eq!(val_rows[0]["env_steps"], 64);
+    for key in [
+        "val/sr",
+        "val/spl",
+        "val/cr",
+        "val/dense/sr",
+        "val/stage/cr",
+        "val/stage/length",
+    ] {
+        assert!(val_rows[0][key].is_f64(), "{key}: {}", val_rows[0]);
+    }
+    assert_eq!(val_rows[0]["val/sr"], val_rows[0]["val/dense/sr"]);
+    assert_eq!(
+        metrics_without(&validated, &["time/", "val/"]),
+        metrics_without(&plain, &["time/"]),
+        "validation must not change training"
+    );
 }
 
 #[test]

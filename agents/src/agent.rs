@@ -210,6 +210,12 @@ pub trait Agent: Module + Clone + Send + Sync + core::fmt::Debug + 'static {
     /// without advancing it (bootstrapping at the rollout's end and after truncation).
     fn values(&self, obs: &ObsBatch, envs: &[usize], memory: &Self::Memory) -> Vec<Vec<f32>>;
 
+    /// After each env step, the env's info for the step just taken (the labels of the
+    /// observation acted on), for agents that judge their own past predictions online (hwm's
+    /// eq. 8). The labels may only grade predictions already made, never enter the policy's
+    /// input. Nothing by default.
+    fn observe(&self, _info: &ObsBatch, _memory: &mut Self::Memory) {}
+
     /// Labels that need the time order of the rollout; one `label_space()` batch per step.
     fn build_labels(&self, rollout: &RolloutView) -> Vec<ObsBatch> {
         let space = self.label_space();

@@ -14,6 +14,7 @@ pub mod hwm;
 pub mod init;
 pub mod mlp;
 pub mod ppo_e2e;
+pub mod prior;
 pub mod registry;
 pub mod spaces;
 pub mod tensor;

@@ -104,6 +104,13 @@ impl Mlp {
         }
     }
 
+    /// The same MLP with its output bias set from `prior` (a policy's initial action
+    /// probabilities).
+    pub fn with_prior(mut self, prior: Option<&crate::prior::ActionPrior>) -> Self {
+        self.out = crate::prior::with_prior(self.out, prior);
+        self
+    }
+
     pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
         for l in &self.hidden {
             x = dense_layer(l, x, self.activation.into());

@@ -11,6 +11,7 @@ use crate::distribution::log_prob_entropy;
 use crate::encoder::{Encoder, EncoderConfig, EncoderError};
 use crate::gru::Hidden;
 use crate::init::{linear, POLICY_GAIN, VALUE_GAIN};
+use crate::prior::{with_prior, ActionPrior};
 use crate::spaces::Spaces;
 use crate::tensor::{device_of, field_tensor, to_vec};
 
@@ -18,12 +19,18 @@ use crate::tensor::{device_of, field_tensor, to_vec};
 #[serde(deny_unknown_fields, default)]
 pub struct PpoE2eConfig {
     pub encoder: EncoderConfig,
+    /// Initial action probabilities (uniform when absent); see [`crate::prior`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub action_prior: Option<ActionPrior>,
 }
 
 impl PpoE2eConfig {
     /// Range checks; keys relative to the `agent` section.
     pub fn validate(&self) -> Result<(), hwmrl_envs::check::Invalid> {
-        self.encoder.validate().map_err(|e| e.under("encoder"))
+        self.encoder.validate().map_err(|e| e.under("encoder"))?;
+        self.action_prior
+            .as_ref()
+            .map_or(Ok(()), |p| p.validate("action_prior"))
     }
 }
 
@@ -42,7 +49,7 @@ impl PpoE2eAgent {
         let (d, n) = (encoder.hidden(), spaces.num_actions());
         Ok(Self {
             encoder,
-            policy: linear(d, n, POLICY_GAIN, device),
+            policy: with_prior(linear(d, n, POLICY_GAIN, device), cfg.action_prior.as_ref()),
             value: linear(d, 1, VALUE_GAIN, device),
             num_actions: n,
         })

@@ -11,6 +11,7 @@ use crate::hwm::{HwmAgent, HwmConfig, HwmError};
 use crate::init::seeded;
 use crate::mlp::{MlpAgent, MlpConfig};
 use crate::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
+use crate::prior::ActionPrior;
 use crate::spaces::Spaces;
 
 /// The `agent:` section of a config: `name` picks the agent, the other keys configure it.
@@ -49,6 +50,14 @@ impl Default for AgentConfig {
 pub enum BuildError {
     #[error("agent `{agent}` needs a discrete action space")]
     NotDiscrete { agent: &'static str },
+    #[error(
+        "agent `{agent}`: action_prior has {got} probabilities, the env has {expected} actions"
+    )]
+    ActionPrior {
+        agent: &'static str,
+        expected: usize,
+        got: usize,
+    },
     #[error("agent `hwm` does not fit this env: {0}")]
     Hwm(#[source] HwmError),
     #[error("agent `ppo_e2e` does not fit this env: {0}")]
@@ -79,6 +88,15 @@ impl AgentConfig {
         }
     }
 
+    /// The initial action probabilities of the agent's (low-level) policy, if set.
+    pub fn action_prior(&self) -> Option<&ActionPrior> {
+        match self {
+            AgentConfig::Mlp(_) | AgentConfig::Gru(_) => None,
+            AgentConfig::Hwm(c) => c.action_prior.as_ref(),
+            AgentConfig::PpoE2e(c) => c.action_prior.as_ref(),
+        }
+    }
+
     /// Range checks of the agent's keys; the error's key is relative to the `agent` section.
     pub fn validate(&self) -> Result<(), Invalid> {
         match self {
@@ -99,8 +117,15 @@ impl AgentConfig {
         seed: Option<u64>,
         f: F,
     ) -> Result<F::Output, BuildError> {
-        if !matches!(spaces.action, hwmrl_envs::ActionSpace::Discrete(_)) {
+        let hwmrl_envs::ActionSpace::Discrete(actions) = spaces.action else {
             return Err(BuildError::NotDiscrete { agent: self.name() });
+        };
+        if let Some(prior) = self.action_prior().filter(|p| p.0.len() != actions) {
+            return Err(BuildError::ActionPrior {
+                agent: self.name(),
+                expected: actions,
+                got: prior.0.len(),
+            });
         }
         Ok(match self {
             AgentConfig::Mlp(c) => {

@@ -136,6 +136,7 @@ fn evaluate_reproduces_act_log_probs_across_resets() {
     }
     let e2e_cfg = PpoE2eConfig {
         encoder: small().encoder,
+        ..PpoE2eConfig::default()
     };
     let e2e = e2e(&e2e_cfg, &spaces, &device);
     let (batch, stored) = rollout(&e2e, &spaces, 12, 2, 5);

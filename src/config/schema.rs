@@ -25,6 +25,8 @@ pub struct Experiment {
     /// Weight of each auxiliary loss the agent defines (λ1–λ4 for the navigation agent).
     pub loss_weights: BTreeMap<String, f64>,
     pub logging: LoggingConfig,
+    /// Greedy episodes on the validation split during training (off by default).
+    pub validation: ValidationConfig,
 }
 
 /// Which environment, how many copies, on how many threads. `id` picks the env, as `name`
@@ -281,6 +283,76 @@ impl Advance {
     }
 }
 
+/// Validation during training ([`crate::validation`]): every `every_steps` env steps, the
+/// current policy plays `episodes` greedy episodes of each scenario on the validation split,
+/// from `seed` (so every run sees the same episodes), in envs of its own.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ValidationConfig {
+    /// Env steps between validations; 0 switches validation off.
+    pub every_steps: u64,
+    pub episodes: usize,
+    pub seed: u64,
+    /// `stage` (the current curriculum stage's env) or a navigation obstacle preset
+    /// (`static`, `mild`, `dense`: the base env with that preset). The first is the headline
+    /// scenario, logged as `val/sr`, `val/spl`, `val/cr`; each is also logged as
+    /// `val/NAME/sr` etc.
+    pub scenarios: Vec<String>,
+}
+
+impl Default for ValidationConfig {
+    fn default() -> Self {
+        Self {
+            every_steps: 0,
+            episodes: 100,
+            seed: 0,
+            scenarios: vec!["dense".into(), "stage".into()],
+        }
+    }
+}
+
+/// The scenario names `validation.scenarios` takes besides `stage`.
+pub const PRESET_SCENARIOS: [&str; 3] = ["static", "mild", "dense"];
+
+impl ValidationConfig {
+    pub fn enabled(&self) -> bool {
+        self.every_steps > 0
+    }
+
+    /// Range checks; keys relative to the `validation` section.
+    fn check(&self, env: &EnvConfig) -> Result<(), Invalid> {
+        if !self.enabled() {
+            return Ok(());
+        }
+        within("episodes", self.episodes, 1, 1 << 20)?;
+        check(!self.scenarios.is_empty(), "scenarios", || {
+            "must name at least one scenario".into()
+        })?;
+        for (i, name) in self.scenarios.iter().enumerate() {
+            let preset = PRESET_SCENARIOS.contains(&name.as_str());
+            check(name == "stage" || preset, &format!("scenarios.{i}"), || {
+                format!("unknown scenario `{name}` (stage, static, mild, dense)")
+            })?;
+            check(
+                !preset || env.nav().is_some(),
+                &format!("scenarios.{i}"),
+                || {
+                    format!(
+                        "`{name}` is a navigation preset; env `{}` takes `stage` only",
+                        env.id()
+                    )
+                },
+            )?;
+            check(
+                !self.scenarios[..i].contains(name),
+                &format!("scenarios.{i}"),
+                || format!("`{name}` is listed twice"),
+            )?;
+        }
+        Ok(())
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoggingConfig {
@@ -373,6 +445,9 @@ impl Validate for Experiment {
             "must be >= 1, got 0".into()
         })?;
         self.check_loss_weights()?;
+        self.validation
+            .check(&self.env)
+            .map_err(|e| e.under("validation"))?;
         for (i, stage) in self.curriculum.stages.iter().enumerate() {
             stage.check(i, self.curriculum.stages.len())?;
             crate::curriculum::stage_env(&self.env, &self.curriculum, i)?;

@@ -17,7 +17,9 @@ use super::local_model::{LocalModel, LocalPrediction};
 use super::losses::{accuracy_auc, base_rate_bce, bce_with_logits, masked_mean};
 use super::memory::{EnvState, HwmMemory};
 use super::policy::{needs_decision, HighHead, LowHead, DIST_SCALE};
-use super::safety::{aggregate, at_directions, AdaptiveWeights};
+use super::safety::{
+    aggregate, at_directions, feasibility_error, Adapt, AdaptiveWeights, RiskErrors,
+};
 use super::trace::TraceStep;
 use crate::activation::sigmoid;
 use crate::agent::{
@@ -119,7 +121,13 @@ impl HwmAgent {
                 0
             };
         let mut agent = Self {
-            low: LowHead::new(d_low, cfg.encoder.mlp.min(256), layout.num_actions, device),
+            low: LowHead::new(
+                d_low,
+                cfg.encoder.mlp.min(256),
+                layout.num_actions,
+                cfg.action_prior.as_ref(),
+                device,
+            ),
             encoder,
             global,
             local,
@@ -207,6 +215,8 @@ impl HwmAgent {
             subgoal: GOAL_NODE,
             since_high: self.cfg.high_period,
             weights: AdaptiveWeights::new(&self.cfg),
+            risk_errors: RiskErrors::default(),
+            feasibility: Vec::new(),
         }
     }
 
@@ -392,7 +402,7 @@ impl HwmAgent {
             let ze = &z[e * dz..(e + 1) * dz];
             st.hidden = ze.to_vec();
             if let Some(lat) = &latents {
-                if let Some(pred) = &st.predicted {
+                if let (Some(pred), Adapt::Surprise) = (&st.predicted, self.cfg.adapt) {
                     let err = pred
                         .iter()
                         .zip(ze)
@@ -431,6 +441,9 @@ impl HwmAgent {
             let c = self.cfg.num_categories;
             let conf = to_vec(global.confidence(global.semantic_logits(visual)));
             let at = |e: usize| ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
+            // q̂ steers the graph (frontiers, edges) and the blocked trigger only with safety
+            // aggregation; without it the high level ignores the local model.
+            let steering = feas_dirs.as_ref().filter(|_| self.cfg.safety_aggregation);
             let mut need = Vec::with_capacity(rows);
             for (e, st) in memory.envs.iter_mut().enumerate() {
                 let (pos, heading) = at(e);
@@ -447,7 +460,7 @@ impl HwmAgent {
                     embedding: &z[e * dz..(e + 1) * dz],
                     semantic: &conf[e * c..(e + 1) * c],
                     risk: dir_at(&risk_dirs, e, 0),
-                    feasibility: feas_dirs
+                    feasibility: steering
                         .as_ref()
                         .map(|f| &f[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS]),
                     key: alert.as_ref().is_some_and(|a| a[e] > 0.5),
@@ -458,7 +471,7 @@ impl HwmAgent {
                     st.since_high,
                     graph.is_candidate(st.subgoal),
                     d,
-                    feas_dirs
+                    steering
                         .as_ref()
                         .map(|_| dir_at(&feas_dirs, e, directions::nearest(b))),
                 ));
@@ -606,6 +619,12 @@ impl HwmAgent {
                 .collect()
         };
         let (risk_pred, feas_pred) = (at_sub(&risk_dirs), at_sub(&feas_dirs));
+        if let (Adapt::Errors, Some(feas)) = (self.cfg.adapt, &feas_dirs) {
+            for (e, st) in memory.envs.iter_mut().enumerate() {
+                st.risk_errors.predict(risk_pred[e]);
+                st.feasibility = feas[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS].to_vec();
+            }
+        }
         for (e, t) in trace.iter_mut().enumerate() {
             let s = &subgoals[e];
             t.env = e;
@@ -716,6 +735,25 @@ impl Agent for HwmAgent {
             true,
         );
         act.heads.into_iter().map(|h| h.value).collect()
+    }
+
+    /// Eq. 8 with `adapt: errors`: grade the predictions made for the step just taken (q̂) and
+    /// the one K steps ago (r̂) against their labels ([`super::safety`]).
+    fn observe(&self, info: &ObsBatch, memory: &mut HwmMemory) {
+        if self.cfg.adapt != Adapt::Errors || self.local.is_none() {
+            return;
+        }
+        let contact = f32s(info, self.layout.contact_moving);
+        let d_obs = f32s(info, self.layout.d_obs);
+        let reach = f32s(info, self.layout.reach);
+        for (e, st) in memory.envs.iter_mut().enumerate() {
+            let risky = contact[e] > 0.5 || d_obs[e] < self.cfg.tau_d;
+            let risk_error = st.risk_errors.observe(risky, self.cfg.horizon);
+            let labels = &reach[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS];
+            let feasibility_error = feasibility_error(&st.feasibility, labels);
+            st.weights
+                .update_errors(risk_error, feasibility_error, &self.cfg);
+        }
     }
 
     fn build_labels(&self, r: &RolloutView) -> Vec<ObsBatch> {

@@ -4,14 +4,18 @@ use serde::{Deserialize, Serialize};
 
 use hwmrl_envs::check::{check, in_range, non_negative, positive, unit, within, Invalid};
 
+use super::safety::Adapt;
 use crate::encoder::EncoderConfig;
 use crate::mlp::MAX_WIDTH;
+use crate::prior::ActionPrior;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HwmConfig {
     pub encoder: EncoderConfig,
-    /// Ablations: each `false` removes the component and its losses.
+    /// Ablations: each `false` removes the component and its losses. Without
+    /// `safety_aggregation` the high level ignores the local model: S = Q_h (no eq. 7), no
+    /// blocked-sub-goal trigger, frontiers and edges without q̂ (the low level still reads it).
     pub global_model: bool,
     pub local_model: bool,
     pub safety_aggregation: bool,
@@ -34,13 +38,21 @@ pub struct HwmConfig {
     pub high_period: usize,
     /// A sub-goal is blocked when the predicted feasibility of its direction falls below this.
     pub blocked_below: f32,
-    /// Eq. 8: initial α, β, their ranges, step η and the rate ρ of the error baseline ē.
+    /// Eq. 8 ([`super::safety`]): its error signal, initial α, β and their ranges; for `errors`
+    /// the rates η_α, η_β; for `surprise` the step η and the rate ρ of the error baseline ē.
+    pub adapt: Adapt,
     pub alpha0: f32,
     pub beta0: f32,
     pub alpha_range: [f32; 2],
     pub beta_range: [f32; 2],
+    pub eta_alpha: f32,
+    pub eta_beta: f32,
     pub eta: f32,
     pub error_rate: f32,
+    /// The low-level policy's initial action probabilities (uniform when absent); see
+    /// [`crate::prior`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub action_prior: Option<ActionPrior>,
 }
 
 impl Default for HwmConfig {
@@ -63,12 +75,16 @@ impl Default for HwmConfig {
             tau_d: 0.3,
             high_period: 10,
             blocked_below: 0.2,
+            adapt: Adapt::Surprise,
             alpha0: 1.0,
             beta0: 1.0,
             alpha_range: [0.0, 5.0],
             beta_range: [0.0, 5.0],
+            eta_alpha: 0.02,
+            eta_beta: 0.02,
             eta: 0.5,
             error_rate: 0.05,
+            action_prior: None,
         }
     }
 }
@@ -120,11 +136,16 @@ impl HwmConfig {
             in_range(&format!("{key}.1"), hi, lo, 1e6)?;
             in_range(&format!("{name}0"), start.into(), lo, hi)?;
         }
+        non_negative("eta_alpha", self.eta_alpha.into())?;
+        non_negative("eta_beta", self.eta_beta.into())?;
         non_negative("eta", self.eta.into())?;
         check(
             self.error_rate > 0.0 && self.error_rate <= 1.0,
             "error_rate",
             || format!("must be in (0, 1], got {}", self.error_rate),
-        )
+        )?;
+        self.action_prior
+            .as_ref()
+            .map_or(Ok(()), |p| p.validate("action_prior"))
     }
 }

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::graph::TopoGraph;
-use super::safety::AdaptiveWeights;
+use super::safety::{AdaptiveWeights, RiskErrors};
 use super::trace::TraceStep;
 use crate::agent::Memory;
 
@@ -19,6 +19,12 @@ pub struct EnvState {
     pub subgoal: usize,
     pub since_high: usize,
     pub weights: AdaptiveWeights,
+    /// Eq. 8 (`adapt: errors`): risk predictions awaiting their label, and q̂ per direction
+    /// from the last step, awaiting its reach labels.
+    #[serde(default)]
+    pub risk_errors: RiskErrors,
+    #[serde(default)]
+    pub feasibility: Vec<f32>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

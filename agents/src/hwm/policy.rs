@@ -8,6 +8,7 @@ use burn::prelude::*;
 use super::config::HwmConfig;
 use crate::init::{POLICY_GAIN, VALUE_GAIN};
 use crate::mlp::{Activation, Mlp};
+use crate::prior::ActionPrior;
 
 /// Distances enter the networks divided by this.
 pub const DIST_SCALE: f32 = 10.0;
@@ -73,7 +74,13 @@ pub struct LowHead {
 }
 
 impl LowHead {
-    pub fn new(d_in: usize, hidden: usize, actions: usize, device: &Device) -> Self {
+    pub fn new(
+        d_in: usize,
+        hidden: usize,
+        actions: usize,
+        prior: Option<&ActionPrior>,
+        device: &Device,
+    ) -> Self {
         Self {
             policy: Mlp::new(
                 d_in,
@@ -82,7 +89,8 @@ impl LowHead {
                 POLICY_GAIN,
                 Activation::Tanh,
                 device,
-            ),
+            )
+            .with_prior(prior),
             value: Mlp::new(d_in, &[hidden], 1, VALUE_GAIN, Activation::Tanh, device),
         }
     }
