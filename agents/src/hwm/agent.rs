@@ -9,14 +9,15 @@ use super::config::HwmConfig;
 use super::consistency::consistency_loss;
 use super::directions::{self, NUM_DIRECTIONS};
 use super::global_model::{downsample, GlobalModel};
-use super::graph::{node_feature_len, Sighting, TopoGraph, GOAL_NODE};
+use super::graph::{node_feature_len, TopoGraph, GOAL_NODE};
+use super::high_level::{HighInput, HighStep};
 use super::labels::rollout_labels;
 pub use super::layout::HwmError;
 use super::layout::Layout;
 use super::local_model::{LocalModel, LocalPrediction};
 use super::losses::{accuracy_auc, base_rate_bce, bce_with_logits, masked_mean};
 use super::memory::{EnvState, HwmMemory};
-use super::policy::{needs_decision, HighHead, LowHead, DIST_SCALE};
+use super::policy::{HighHead, LowHead, DIST_SCALE};
 use super::safety::{
     aggregate, at_directions, feasibility_error, Adapt, AdaptiveWeights, RiskErrors,
 };
@@ -25,7 +26,7 @@ use crate::activation::sigmoid;
 use crate::agent::{
     Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,
 };
-use crate::distribution::{choose, log_normaliser, log_prob_entropy};
+use crate::distribution::{choose, log_prob_entropy};
 use crate::encoder::Encoder;
 use crate::spaces::Spaces;
 use crate::tensor::{device_of, field_tensor, int_tensor, to_vec};
@@ -41,22 +42,22 @@ pub struct HwmAgent {
     pub high: Option<HighHead>,
     pub low: LowHead,
     #[module(skip)]
-    cfg: HwmConfig,
+    pub(super) cfg: HwmConfig,
     #[module(skip)]
-    layout: Layout,
+    pub(super) layout: Layout,
     /// `extras_space()`, built once: its fields are looked up on every step.
     #[module(skip)]
-    extras: ObsSpace,
+    pub(super) extras: ObsSpace,
 }
 
 /// The high level's outputs for `rows` steps.
-struct HighOut {
-    q_h: Tensor<2>,
+pub(super) struct HighOut {
+    pub q_h: Tensor<2>,
     /// r̂, q̂ at each node's direction (with a local model).
-    risk: Option<Tensor<2>>,
-    feasibility: Option<Tensor<2>>,
-    logits: Tensor<2>,
-    value: Tensor<1>,
+    pub risk: Option<Tensor<2>>,
+    pub feasibility: Option<Tensor<2>>,
+    pub logits: Tensor<2>,
+    pub value: Tensor<1>,
 }
 
 /// The padded graphs of `rows` steps as tensors.
@@ -76,7 +77,7 @@ fn reborrow<'a>(rng: &'a mut Option<&mut dyn rand::RngCore>) -> Option<&'a mut d
     }
 }
 
-fn f32s(batch: &ObsBatch, i: usize) -> Vec<f32> {
+pub(super) fn f32s(batch: &ObsBatch, i: usize) -> Vec<f32> {
     batch.fields[i].to_f32()
 }
 
@@ -175,7 +176,7 @@ impl HwmAgent {
         ObsSpace::new(fields)
     }
 
-    fn dz(&self) -> usize {
+    pub(super) fn dz(&self) -> usize {
         self.encoder.hidden()
     }
 
@@ -187,13 +188,13 @@ impl HwmAgent {
         node_feature_len(self.dz(), self.cfg.num_categories)
     }
 
-    fn extra(&self, name: &str) -> usize {
+    pub(super) fn extra(&self, name: &str) -> usize {
         self.extras
             .index_of(name)
             .expect("extras field of this agent")
     }
 
-    fn put(&self, extras: &mut ObsBatch, name: &str, values: Vec<f32>) {
+    pub(super) fn put(&self, extras: &mut ObsBatch, name: &str, values: Vec<f32>) {
         extras.fields[self.extra(name)] = Buffer::F32(values);
     }
 
@@ -238,7 +239,7 @@ impl HwmAgent {
 
     /// The high level on `rows` of a batch: their states, local predictions, goals (from
     /// `obs`), padded graphs and α, β (from `extras`).
-    fn high_forward(
+    pub(super) fn high_forward(
         &self,
         rows: &[usize],
         state: Tensor<2>,
@@ -352,7 +353,8 @@ impl HwmAgent {
         }
     }
 
-    /// One step of both levels; `every_row` runs the high level on every row (for values).
+    /// One step of both levels, in the order of the method's figure; `every_row` runs the
+    /// high level on every row (for values).
     fn act_rows(
         &self,
         obs: &ObsBatch,
@@ -361,8 +363,6 @@ impl HwmAgent {
         mode: ActMode,
         every_row: bool,
     ) -> Act {
-        let device = device_of(self);
-        let (rows, dz, ds, n) = (obs.batch, self.dz(), self.d_step(), self.cfg.max_nodes);
         for (env, _) in starts.iter().enumerate().filter(|(_, &s)| s) {
             memory.reset(env);
         }
@@ -370,282 +370,77 @@ impl HwmAgent {
             ActMode::Sample(rng) => Some(rng),
             ActMode::Greedy => None,
         };
-        let fields = self.encoder.fields().clone();
-        let mut extras = ObsBatch::zeros(&self.extras_space(), rows);
-        let h0: Vec<f32> = memory.envs.iter().flat_map(|s| s.hidden.clone()).collect();
-        let window: Vec<f32> = memory.envs.iter().flat_map(|s| s.window.clone()).collect();
-        self.put(&mut extras, "h0", h0.clone());
-        self.put(&mut extras, "window", window.clone());
-
-        let visual = self.encoder.visual(obs, &device);
-        let x = self.encoder.step_input(visual.clone(), obs, &device);
-        let h = self.encoder.cell.forward(x, tensor2(h0, rows, dz, &device));
-        let z = to_vec(h.clone());
-        self.put(&mut extras, "z", z.clone());
-        let prev_action = field_tensor(obs, fields.prev_action, 1.0, &device);
-        let prev_v = to_vec(prev_action.clone());
-        let local = self.local.as_ref().map(|lm| {
-            self.predict_local(
-                lm,
-                tensor2(window, rows, self.cfg.history * ds, &device),
-                h.clone(),
-                prev_action,
-            )
-        });
-        let risk_dirs = local.as_ref().map(|p| to_vec(sigmoid(p.risk.clone())));
-        let feas_dirs = local
-            .as_ref()
-            .map(|p| to_vec(sigmoid(p.feasibility.clone())));
-        let latents = local.as_ref().map(|p| to_vec(p.latents.clone()));
-        let k_dz = self.cfg.horizon * dz;
-        for (e, st) in memory.envs.iter_mut().enumerate() {
-            let ze = &z[e * dz..(e + 1) * dz];
-            st.hidden = ze.to_vec();
-            if let Some(lat) = &latents {
-                if let (Some(pred), Adapt::Surprise) = (&st.predicted, self.cfg.adapt) {
-                    let err = pred
-                        .iter()
-                        .zip(ze)
-                        .map(|(a, b)| (a - b).powi(2))
-                        .sum::<f32>()
-                        / dz as f32;
-                    st.weights.update(err, &self.cfg);
-                }
-                st.predicted = Some(lat[e * k_dz..e * k_dz + dz].to_vec());
-            }
-            st.window.drain(..ds);
-            st.window.extend_from_slice(ze);
-            st.window.extend_from_slice(
-                &prev_v[e * self.layout.d_action..(e + 1) * self.layout.d_action],
-            );
-        }
-        let alpha: Vec<f32> = memory.envs.iter().map(|s| s.weights.alpha).collect();
-        let beta: Vec<f32> = memory.envs.iter().map(|s| s.weights.beta).collect();
-        self.put(&mut extras, "alpha", alpha.clone());
-        self.put(&mut extras, "beta", beta.clone());
-
-        let pose = f32s(obs, fields.pose);
-        let goal = f32s(obs, fields.goal);
-        let dg = self.layout.d_goal;
-        let alert = self.layout.alert.map(|i| f32s(obs, i));
-        let dir_at = |v: &Option<Vec<f32>>, e: usize, d: usize| {
-            v.as_ref().map_or(0.0, |v| v[e * NUM_DIRECTIONS + d])
+        let mut extras = ObsBatch::zeros(&self.extras, obs.batch);
+        // Eq. 3: the encoder's latent z_t.
+        let step = self.encode(obs, memory, &mut extras);
+        // Eq. 6: the local model over the last L steps; then each env's memory moves on.
+        let local = self.local_step(&step, &extras);
+        self.advance(&step, local.as_ref(), memory);
+        let (alpha, beta) = self.store_weights(memory, &mut extras);
+        // Eq. 5 and 7: the graphs and the high level's sub-goals (the goal itself without them).
+        let high = match &self.global {
+            Some(global) => self.high_step(
+                global,
+                HighInput {
+                    obs,
+                    step: &step,
+                    local: local.as_ref(),
+                    every_row,
+                },
+                memory,
+                &mut extras,
+                reborrow(&mut rng),
+            ),
+            None => HighStep::toward_goal(&self.goal_of(obs), memory.tracing),
         };
-
-        let mut heads = Vec::new();
-        // The trace is built only for evaluation (`Memory::set_tracing`), not while training.
-        let tracing = memory.tracing;
-        let mut trace: Vec<TraceStep> = Vec::new();
-        let mut subgoals: Vec<Subgoal> = Vec::with_capacity(rows);
-        if let (Some(global), Some(_)) = (&self.global, &self.high) {
-            let c = self.cfg.num_categories;
-            let conf = to_vec(global.confidence(global.semantic_logits(visual)));
-            let at = |e: usize| ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
-            // q̂ steers the graph (frontiers, edges) and the blocked trigger only with safety
-            // aggregation; without it the high level ignores the local model.
-            let steering = feas_dirs.as_ref().filter(|_| self.cfg.safety_aggregation);
-            let mut need = Vec::with_capacity(rows);
-            for (e, st) in memory.envs.iter_mut().enumerate() {
-                let (pos, heading) = at(e);
-                let (gd, gb) = (goal[e * dg], goal[e * dg + 2].atan2(goal[e * dg + 1]));
-                let g = [
-                    pos[0] + gd * (heading + gb).cos(),
-                    pos[1] + gd * (heading + gb).sin(),
-                ];
-                let graph = st.graph.as_mut().expect("global model keeps a graph");
-                graph.update(&Sighting {
-                    pos,
-                    heading,
-                    goal: g,
-                    embedding: &z[e * dz..(e + 1) * dz],
-                    semantic: &conf[e * c..(e + 1) * c],
-                    risk: dir_at(&risk_dirs, e, 0),
-                    feasibility: steering
-                        .as_ref()
-                        .map(|f| &f[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS]),
-                    key: alert.as_ref().is_some_and(|a| a[e] > 0.5),
-                });
-                let (d, b) = graph.relative(st.subgoal.min(graph.nodes.len() - 1), pos, heading);
-                need.push(needs_decision(
-                    &self.cfg,
-                    st.since_high,
-                    graph.is_candidate(st.subgoal),
-                    d,
-                    steering
-                        .as_ref()
-                        .map(|_| dir_at(&feas_dirs, e, directions::nearest(b))),
-                ));
-            }
-            // The graph, GAT and Q_h run only where the high level decides (its advantages are
-            // semi-Markov, `hwmrl::gae`), and on every row for a bootstrap value or a trace.
-            let high_rows: Vec<usize> = (0..rows)
-                .filter(|&e| every_row || tracing || need[e])
-                .collect();
-            let mut row_of = vec![None; rows];
-            for (k, &e) in high_rows.iter().enumerate() {
-                row_of[e] = Some(k);
-            }
-            let padded: Vec<_> = high_rows
+        // The low level's action toward the sub-goal.
+        let low = self.low_step(
+            &step,
+            &high.subgoals,
+            local.as_ref(),
+            &mut extras,
+            reborrow(&mut rng),
+        );
+        let sub_dir: Vec<usize> = high
+            .subgoals
+            .iter()
+            .map(|s| directions::nearest(s.bearing))
+            .collect();
+        let at_sub = |v: Option<&Vec<f32>>| -> Vec<f32> {
+            sub_dir
                 .iter()
-                .map(|&e| {
-                    let (pos, heading) = at(e);
-                    let graph = memory.envs[e].graph.as_ref().expect("graph");
-                    graph.padded(pos, heading, dz, c)
-                })
-                .collect();
-            // Stored per row for the update, which reads the rows that decided.
-            let mut spread = |name: &str, f: fn(&super::graph::Padded) -> &Vec<f32>| {
-                let len = self.extras.fields[self.extra(name)].len();
-                let mut out = vec![0.0; rows * len];
-                for (p, &e) in padded.iter().zip(&high_rows) {
-                    out[e * len..(e + 1) * len].copy_from_slice(f(p));
-                }
-                self.put(&mut extras, name, out);
-            };
-            spread("nodes", |p| &p.features);
-            spread("adj", |p| &p.adjacency);
-            spread("node_mask", |p| &p.node_mask);
-            spread("cand_mask", |p| &p.candidate_mask);
-            spread("node_dir", |p| &p.direction);
-            let out = (!high_rows.is_empty()).then(|| {
-                self.high_forward(&high_rows, h.clone(), local.as_ref(), obs, &extras)
-                    .expect("global model and high head")
-            });
-            let logits = out
-                .as_ref()
-                .map_or(Vec::new(), |o| to_vec(o.logits.clone()));
-            let row = |k: usize| &logits[k * n..(k + 1) * n];
-            // Sampled for the deciding rows alone, so a trace does not change the draws.
-            let deciding: Vec<f32> = (0..rows)
-                .filter(|&e| need[e])
-                .flat_map(|e| row(row_of[e].expect("a deciding row runs the high level")))
-                .copied()
-                .collect();
-            let (picked, picked_log_prob) = choose(&deciding, n, reborrow(&mut rng));
-            let mut picks = picked.into_iter().zip(picked_log_prob);
-            let q_h = out.as_ref().map(|o| to_vec(o.q_h.clone()));
-            let node_risk = out.as_ref().and_then(|o| o.risk.clone().map(to_vec));
-            let node_feas = out.as_ref().and_then(|o| o.feasibility.clone().map(to_vec));
-            let values = out.map_or(Vec::new(), |o| to_vec(o.value));
-            let mut act = HeadAct::default();
-            for (e, st) in memory.envs.iter_mut().enumerate() {
-                let graph = st.graph.as_ref().expect("global model keeps a graph");
-                let (pos, heading) = at(e);
-                let old = st.subgoal;
-                let mut log_prob = 0.0;
-                if need[e] {
-                    let (pick, pick_log_prob) = picks.next().expect("one pick per deciding row");
-                    // Sampling's last-bucket fallback could land on a padded node; the goal
-                    // node is always a candidate.
-                    (st.subgoal, log_prob) = if graph.is_candidate(pick) {
-                        (pick, pick_log_prob)
-                    } else {
-                        let l = row(row_of[e].expect("deciding row"));
-                        (GOAL_NODE, l[GOAL_NODE] - log_normaliser(l))
-                    };
-                    st.since_high = 0;
-                }
-                st.since_high += 1;
-                let (dist, bearing) = graph.relative(st.subgoal, pos, heading);
-                act.action.push(st.subgoal);
-                act.log_prob.push(log_prob);
-                act.acted.push(need[e]);
-                act.value.push(row_of[e].map_or(0.0, |k| values[k]));
-                subgoals.push(Subgoal {
-                    node: st.subgoal,
-                    dist,
-                    bearing,
-                    decided: need[e],
-                    switched: need[e] && old != st.subgoal,
-                });
-                let Some(k) = row_of[e].filter(|_| tracing) else {
-                    continue;
-                };
-                let slice = |v: &Option<Vec<f32>>| {
-                    v.as_ref()
-                        .map_or(Vec::new(), |v| v[k * n..(k + 1) * n].to_vec())
-                };
-                trace.push(TraceStep {
-                    nodes: graph.nodes.iter().map(|node| node.pos).collect(),
-                    node_kinds: graph.nodes.iter().map(|node| node.kind).collect(),
-                    q_h: slice(&q_h),
-                    risk: slice(&node_risk),
-                    feasibility: slice(&node_feas),
-                    score: row(k).to_vec(),
-                    ..TraceStep::default()
-                });
-            }
-            heads.push(act);
-        } else {
-            for e in 0..rows {
-                let (d, c, s) = (goal[e * dg], goal[e * dg + 1], goal[e * dg + 2]);
-                subgoals.push(Subgoal {
-                    node: GOAL_NODE,
-                    dist: d,
-                    bearing: s.atan2(c),
-                    decided: false,
-                    switched: false,
-                });
-                if tracing {
-                    trace.push(TraceStep::default());
-                }
-            }
-        }
-
-        let sub: Vec<f32> = subgoals
-            .iter()
-            .flat_map(|s| [s.dist, s.bearing.cos(), s.bearing.sin()])
-            .collect();
-        let sub_dir: Vec<f32> = subgoals
-            .iter()
-            .map(|s| directions::nearest(s.bearing) as f32)
-            .collect();
-        extras.fields[self.extra("subgoal")] = Buffer::F32(sub.clone());
-        extras.fields[self.extra("sub_dir")] = Buffer::F32(sub_dir.clone());
-        let low_in = self.low_input(h, tensor2(sub, rows, 3, &device), local.as_ref());
-        let (logits, value) = self.low.forward(low_in);
-        let (action, log_prob) =
-            choose(&to_vec(logits), self.layout.num_actions, reborrow(&mut rng));
-        heads.push(HeadAct {
-            acted: vec![true; rows],
-            action: action.clone(),
-            log_prob,
-            value: to_vec(value),
-        });
-
-        let at_sub = |v: &Option<Vec<f32>>| -> Vec<f32> {
-            (0..rows)
-                .map(|e| dir_at(v, e, sub_dir[e] as usize))
+                .enumerate()
+                .map(|(e, &d)| v.map_or(0.0, |v| v[e * NUM_DIRECTIONS + d]))
                 .collect()
         };
-        let (risk_pred, feas_pred) = (at_sub(&risk_dirs), at_sub(&feas_dirs));
-        if let (Adapt::Errors, Some(feas)) = (self.cfg.adapt, &feas_dirs) {
+        let (risk_pred, feas_pred) = (
+            at_sub(local.as_ref().map(|l| &l.risk)),
+            at_sub(local.as_ref().map(|l| &l.feasibility)),
+        );
+        if let (Adapt::Errors, Some(l)) = (self.cfg.adapt, &local) {
             for (e, st) in memory.envs.iter_mut().enumerate() {
                 st.risk_errors.predict(risk_pred[e]);
-                st.feasibility = feas[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS].to_vec();
+                st.feasibility =
+                    l.feasibility[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS].to_vec();
             }
         }
-        for (e, t) in trace.iter_mut().enumerate() {
-            let s = &subgoals[e];
-            t.env = e;
-            t.pose = [pose[e * 3], pose[e * 3 + 1], pose[e * 3 + 2]];
-            t.subgoal = s.node;
-            t.subgoal_dist = s.dist;
-            t.subgoal_bearing = s.bearing;
-            t.decided = s.decided;
-            t.switched = s.switched;
-            t.alpha = alpha[e];
-            t.beta = beta[e];
-            let dirs = |v: &Option<Vec<f32>>| {
-                v.as_ref().map_or(Vec::new(), |v| {
-                    v[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS].to_vec()
-                })
-            };
-            t.risk_dirs = dirs(&risk_dirs);
-            t.feasibility_dirs = dirs(&feas_dirs);
-        }
-        memory.trace = trace;
-        let switch: Vec<f32> = subgoals.iter().map(|s| (s.switched as u8) as f32).collect();
+        let pose = f32s(obs, self.encoder.fields().pose);
+        memory.trace = finish_trace(
+            high.trace,
+            &high.subgoals,
+            &pose,
+            &alpha,
+            &beta,
+            local.as_ref(),
+        );
+        let switch: Vec<f32> = high
+            .subgoals
+            .iter()
+            .map(|s| f32::from(u8::from(s.switched)))
+            .collect();
+        let mut heads: Vec<HeadAct> = high.head.into_iter().collect();
+        let action = low.action.clone();
+        heads.push(low);
         Act {
             env_actions: Actions::Discrete(action),
             heads,
@@ -659,15 +454,189 @@ impl HwmAgent {
             ],
         }
     }
+
+    /// Eq. 3 for one step: z_t from the observation and each env's recurrent state; stores
+    /// what the update needs again (h0, the local window, z).
+    fn encode(&self, obs: &ObsBatch, memory: &HwmMemory, extras: &mut ObsBatch) -> Step {
+        let device = device_of(self);
+        let (rows, dz) = (obs.batch, self.dz());
+        let h0: Vec<f32> = memory.envs.iter().flat_map(|s| s.hidden.clone()).collect();
+        let window: Vec<f32> = memory.envs.iter().flat_map(|s| s.window.clone()).collect();
+        self.put(extras, "h0", h0.clone());
+        self.put(extras, "window", window);
+        let visual = self.encoder.visual(obs, &device);
+        let x = self.encoder.step_input(visual.clone(), obs, &device);
+        let h = self.encoder.cell.forward(x, tensor2(h0, rows, dz, &device));
+        let z = to_vec(h.clone());
+        self.put(extras, "z", z.clone());
+        let prev_action = field_tensor(obs, self.encoder.fields().prev_action, 1.0, &device);
+        Step {
+            visual,
+            h,
+            z,
+            prev_actions: to_vec(prev_action.clone()),
+            prev_action,
+        }
+    }
+
+    /// Eq. 6 on the stored windows and this step, with r̂ and q̂ per direction on the host.
+    fn local_step(&self, step: &Step, extras: &ObsBatch) -> Option<LocalStep> {
+        let lm = self.local.as_ref()?;
+        let device = device_of(self);
+        let rows = step.z.len() / self.dz();
+        let window = field_tensor(extras, self.extra("window"), 1.0, &device)
+            .reshape([rows, self.cfg.history * self.d_step()]);
+        let prediction = self.predict_local(lm, window, step.h.clone(), step.prev_action.clone());
+        Some(LocalStep {
+            risk: to_vec(sigmoid(prediction.risk.clone())),
+            feasibility: to_vec(sigmoid(prediction.feasibility.clone())),
+            latents: to_vec(prediction.latents.clone()),
+            prediction,
+        })
+    }
+
+    /// Each env's memory after this step: the recurrent state, the local window, the latent
+    /// prediction of the next step and, for eq. 8's surprise variant, α and β.
+    fn advance(&self, step: &Step, local: Option<&LocalStep>, memory: &mut HwmMemory) {
+        let (dz, ds, da) = (self.dz(), self.d_step(), self.layout.d_action);
+        let k_dz = self.cfg.horizon * dz;
+        for (e, st) in memory.envs.iter_mut().enumerate() {
+            let ze = &step.z[e * dz..(e + 1) * dz];
+            st.hidden = ze.to_vec();
+            if let Some(l) = local {
+                if let (Some(pred), Adapt::Surprise) = (&st.predicted, self.cfg.adapt) {
+                    let err = pred
+                        .iter()
+                        .zip(ze)
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum::<f32>()
+                        / dz as f32;
+                    st.weights.update(err, &self.cfg);
+                }
+                st.predicted = Some(l.latents[e * k_dz..e * k_dz + dz].to_vec());
+            }
+            st.window.drain(..ds);
+            st.window.extend_from_slice(ze);
+            st.window
+                .extend_from_slice(&step.prev_actions[e * da..(e + 1) * da]);
+        }
+    }
+
+    /// α and β of every env, stored for the update (eq. 7 is recomputed there).
+    fn store_weights(&self, memory: &HwmMemory, extras: &mut ObsBatch) -> (Vec<f32>, Vec<f32>) {
+        let alpha: Vec<f32> = memory.envs.iter().map(|s| s.weights.alpha).collect();
+        let beta: Vec<f32> = memory.envs.iter().map(|s| s.weights.beta).collect();
+        self.put(extras, "alpha", alpha.clone());
+        self.put(extras, "beta", beta.clone());
+        (alpha, beta)
+    }
+
+    /// The goal observation per env: (distance, bearing).
+    fn goal_of(&self, obs: &ObsBatch) -> Vec<(f32, f32)> {
+        let (goal, dg) = (f32s(obs, self.encoder.fields().goal), self.layout.d_goal);
+        (0..obs.batch)
+            .map(|e| {
+                let (d, c, s) = (goal[e * dg], goal[e * dg + 1], goal[e * dg + 2]);
+                (d, s.atan2(c))
+            })
+            .collect()
+    }
+
+    /// The low level: its action toward each env's sub-goal, from the state and the local
+    /// model's outputs; stores the sub-goal for the update.
+    fn low_step(
+        &self,
+        step: &Step,
+        subgoals: &[Subgoal],
+        local: Option<&LocalStep>,
+        extras: &mut ObsBatch,
+        rng: Option<&mut dyn rand::RngCore>,
+    ) -> HeadAct {
+        let rows = subgoals.len();
+        let sub: Vec<f32> = subgoals
+            .iter()
+            .flat_map(|s| [s.dist, s.bearing.cos(), s.bearing.sin()])
+            .collect();
+        let sub_dir: Vec<f32> = subgoals
+            .iter()
+            .map(|s| directions::nearest(s.bearing) as f32)
+            .collect();
+        self.put(extras, "subgoal", sub.clone());
+        self.put(extras, "sub_dir", sub_dir);
+        let low_in = self.low_input(
+            step.h.clone(),
+            tensor2(sub, rows, 3, &device_of(self)),
+            local.map(|l| &l.prediction),
+        );
+        let (logits, value) = self.low.forward(low_in);
+        let (action, log_prob) = choose(&to_vec(logits), self.layout.num_actions, rng);
+        HeadAct {
+            acted: vec![true; rows],
+            action,
+            log_prob,
+            value: to_vec(value),
+        }
+    }
+}
+
+/// The trace of one step (when tracing): the high level's records completed with where each
+/// env is, its sub-goal, α, β and the local model's outputs per direction.
+fn finish_trace(
+    mut trace: Vec<TraceStep>,
+    subgoals: &[Subgoal],
+    pose: &[f32],
+    alpha: &[f32],
+    beta: &[f32],
+    local: Option<&LocalStep>,
+) -> Vec<TraceStep> {
+    let dirs = |v: Option<&Vec<f32>>, e: usize| {
+        v.map_or(Vec::new(), |v| {
+            v[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS].to_vec()
+        })
+    };
+    for (e, t) in trace.iter_mut().enumerate() {
+        let s = &subgoals[e];
+        t.env = e;
+        t.pose = [pose[e * 3], pose[e * 3 + 1], pose[e * 3 + 2]];
+        t.subgoal = s.node;
+        t.subgoal_dist = s.dist;
+        t.subgoal_bearing = s.bearing;
+        t.decided = s.decided;
+        t.switched = s.switched;
+        t.alpha = alpha[e];
+        t.beta = beta[e];
+        t.risk_dirs = dirs(local.map(|l| &l.risk), e);
+        t.feasibility_dirs = dirs(local.map(|l| &l.feasibility), e);
+    }
+    trace
+}
+
+/// One step's encoder output.
+pub(super) struct Step {
+    /// The visual features (the semantic head reads them too).
+    pub visual: Tensor<2>,
+    /// z_t as a tensor, and on the host.
+    pub h: Tensor<2>,
+    pub z: Vec<f32>,
+    pub prev_action: Tensor<2>,
+    pub prev_actions: Vec<f32>,
+}
+
+/// The local model's outputs of one step; r̂, q̂ as probabilities per env and direction.
+pub(super) struct LocalStep {
+    pub prediction: LocalPrediction,
+    pub risk: Vec<f32>,
+    pub feasibility: Vec<f32>,
+    pub latents: Vec<f32>,
 }
 
 /// Where the sub-goal lies for one env at one step.
-struct Subgoal {
-    node: usize,
-    dist: f32,
-    bearing: f32,
-    decided: bool,
-    switched: bool,
+pub(super) struct Subgoal {
+    pub node: usize,
+    pub dist: f32,
+    pub bearing: f32,
+    pub decided: bool,
+    pub switched: bool,
 }
 
 impl Agent for HwmAgent {

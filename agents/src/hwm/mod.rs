@@ -9,6 +9,7 @@ pub mod directions;
 pub mod gat;
 pub mod global_model;
 pub mod graph;
+mod high_level;
 pub mod labels;
 pub mod layout;
 pub mod local_model;

@@ -1,0 +1,279 @@
+//! The high level's step at act time: each env's graph takes the step's sighting (eq. 5's
+//! inputs), the envs that must decide score their candidates (eq. 7) and sample a sub-goal,
+//! and the padded graphs are stored for the update.
+
+use hwmrl_envs::ObsBatch;
+
+use super::agent::{f32s, HwmAgent, LocalStep, Step, Subgoal};
+use super::directions::{self, NUM_DIRECTIONS};
+use super::global_model::GlobalModel;
+use super::graph::{Padded, Sighting, GOAL_NODE};
+use super::memory::HwmMemory;
+use super::policy::needs_decision;
+use super::trace::TraceStep;
+use crate::agent::HeadAct;
+use crate::distribution::{choose, log_normaliser};
+use crate::tensor::to_vec;
+
+/// What the high level reads at one step.
+pub(super) struct HighInput<'a> {
+    pub obs: &'a ObsBatch,
+    pub step: &'a Step,
+    pub local: Option<&'a LocalStep>,
+    /// Run the graph, GAT and Q_h on every row (a bootstrap value), not only where it decides.
+    pub every_row: bool,
+}
+
+/// The high level's outcome of one step.
+pub(super) struct HighStep {
+    /// The high head's act (none without a global model).
+    pub head: Option<HeadAct>,
+    pub subgoals: Vec<Subgoal>,
+    /// Per env when tracing, the graph and the scores; completed by the caller.
+    pub trace: Vec<TraceStep>,
+}
+
+impl HighStep {
+    /// Without a global model the sub-goal is the goal itself (`goals`: distance, bearing).
+    pub fn toward_goal(goals: &[(f32, f32)], tracing: bool) -> Self {
+        Self {
+            head: None,
+            subgoals: goals
+                .iter()
+                .map(|&(dist, bearing)| Subgoal {
+                    node: GOAL_NODE,
+                    dist,
+                    bearing,
+                    decided: false,
+                    switched: false,
+                })
+                .collect(),
+            trace: if tracing {
+                goals.iter().map(|_| TraceStep::default()).collect()
+            } else {
+                Vec::new()
+            },
+        }
+    }
+}
+
+/// The high level's scores of the rows it ran on, on the host.
+struct Scores {
+    logits: Vec<f32>,
+    q_h: Option<Vec<f32>>,
+    risk: Option<Vec<f32>>,
+    feasibility: Option<Vec<f32>>,
+    values: Vec<f32>,
+}
+
+impl HwmAgent {
+    pub(super) fn high_step(
+        &self,
+        global: &GlobalModel,
+        input: HighInput,
+        memory: &mut HwmMemory,
+        extras: &mut ObsBatch,
+        rng: Option<&mut dyn rand::RngCore>,
+    ) -> HighStep {
+        let rows = input.obs.batch;
+        let need = self.update_graphs(global, &input, memory);
+        // The graph, GAT and Q_h run only where the high level decides (its advantages are
+        // semi-Markov, `hwmrl::gae`), and on every row for a bootstrap value or a trace.
+        let high_rows: Vec<usize> = (0..rows)
+            .filter(|&e| input.every_row || memory.tracing || need[e])
+            .collect();
+        let mut row_of = vec![None; rows];
+        for (k, &e) in high_rows.iter().enumerate() {
+            row_of[e] = Some(k);
+        }
+        self.store_graphs(&high_rows, input.obs, memory, extras);
+        let scores = self.score(&high_rows, &input, extras);
+        self.pick_subgoals(&need, &row_of, &scores, memory, input.obs, rng)
+    }
+
+    /// Each env's graph takes this step's sighting; returns which envs must decide anew.
+    fn update_graphs(
+        &self,
+        global: &GlobalModel,
+        input: &HighInput,
+        memory: &mut HwmMemory,
+    ) -> Vec<bool> {
+        let (dz, c, dg) = (self.dz(), self.cfg.num_categories, self.layout.d_goal);
+        let fields = self.encoder.fields();
+        let (pose, goal) = (f32s(input.obs, fields.pose), f32s(input.obs, fields.goal));
+        let alert = self.layout.alert.map(|i| f32s(input.obs, i));
+        let conf = to_vec(global.confidence(global.semantic_logits(input.step.visual.clone())));
+        let risk = input.local.map(|l| &l.risk);
+        // q̂ steers the graph (frontiers, edges) and the blocked trigger only with safety
+        // aggregation; without it the high level ignores the local model.
+        let steering = input
+            .local
+            .map(|l| &l.feasibility)
+            .filter(|_| self.cfg.safety_aggregation);
+        let dir_at =
+            |v: Option<&Vec<f32>>, e: usize, d: usize| v.map_or(0.0, |v| v[e * NUM_DIRECTIONS + d]);
+        let mut need = Vec::with_capacity(memory.envs.len());
+        for (e, st) in memory.envs.iter_mut().enumerate() {
+            let (pos, heading) = ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
+            let (gd, gb) = (goal[e * dg], goal[e * dg + 2].atan2(goal[e * dg + 1]));
+            let g = [
+                pos[0] + gd * (heading + gb).cos(),
+                pos[1] + gd * (heading + gb).sin(),
+            ];
+            let graph = st.graph.as_mut().expect("global model keeps a graph");
+            graph.update(&Sighting {
+                pos,
+                heading,
+                goal: g,
+                embedding: &input.step.z[e * dz..(e + 1) * dz],
+                semantic: &conf[e * c..(e + 1) * c],
+                risk: dir_at(risk, e, 0),
+                feasibility: steering.map(|f| &f[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS]),
+                key: alert.as_ref().is_some_and(|a| a[e] > 0.5),
+            });
+            let (d, b) = graph.relative(st.subgoal.min(graph.nodes.len() - 1), pos, heading);
+            need.push(needs_decision(
+                &self.cfg,
+                st.since_high,
+                graph.is_candidate(st.subgoal),
+                d,
+                steering.map(|_| dir_at(steering, e, directions::nearest(b))),
+            ));
+        }
+        need
+    }
+
+    /// The padded graphs of `high_rows`, stored per row for the update (which reads the rows
+    /// that decided); the other rows stay zeros.
+    fn store_graphs(
+        &self,
+        high_rows: &[usize],
+        obs: &ObsBatch,
+        memory: &HwmMemory,
+        extras: &mut ObsBatch,
+    ) {
+        let pose = f32s(obs, self.encoder.fields().pose);
+        let padded: Vec<Padded> = high_rows
+            .iter()
+            .map(|&e| {
+                let graph = memory.envs[e].graph.as_ref().expect("graph");
+                let (pos, heading) = ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
+                graph.padded(pos, heading, self.dz(), self.cfg.num_categories)
+            })
+            .collect();
+        let rows = obs.batch;
+        let mut spread = |name: &str, f: fn(&Padded) -> &Vec<f32>| {
+            let len = self.extras.fields[self.extra(name)].len();
+            let mut out = vec![0.0; rows * len];
+            for (p, &e) in padded.iter().zip(high_rows) {
+                out[e * len..(e + 1) * len].copy_from_slice(f(p));
+            }
+            self.put(extras, name, out);
+        };
+        spread("nodes", |p| &p.features);
+        spread("adj", |p| &p.adjacency);
+        spread("node_mask", |p| &p.node_mask);
+        spread("cand_mask", |p| &p.candidate_mask);
+        spread("node_dir", |p| &p.direction);
+    }
+
+    /// The GAT, Q_h and eq. 7 on `high_rows`.
+    fn score(&self, high_rows: &[usize], input: &HighInput, extras: &ObsBatch) -> Scores {
+        let out = (!high_rows.is_empty()).then(|| {
+            self.high_forward(
+                high_rows,
+                input.step.h.clone(),
+                input.local.map(|l| &l.prediction),
+                input.obs,
+                extras,
+            )
+            .expect("global model and high head")
+        });
+        Scores {
+            logits: out
+                .as_ref()
+                .map_or(Vec::new(), |o| to_vec(o.logits.clone())),
+            q_h: out.as_ref().map(|o| to_vec(o.q_h.clone())),
+            risk: out.as_ref().and_then(|o| o.risk.clone().map(to_vec)),
+            feasibility: out.as_ref().and_then(|o| o.feasibility.clone().map(to_vec)),
+            values: out.map_or(Vec::new(), |o| to_vec(o.value)),
+        }
+    }
+
+    /// Sample the deciding envs' sub-goals (only theirs, so a trace does not change the
+    /// draws); every env's sub-goal, the head's act and, when tracing, the scores.
+    fn pick_subgoals(
+        &self,
+        need: &[bool],
+        row_of: &[Option<usize>],
+        scores: &Scores,
+        memory: &mut HwmMemory,
+        obs: &ObsBatch,
+        rng: Option<&mut dyn rand::RngCore>,
+    ) -> HighStep {
+        let n = self.cfg.max_nodes;
+        let pose = f32s(obs, self.encoder.fields().pose);
+        let row = |k: usize| &scores.logits[k * n..(k + 1) * n];
+        let deciding: Vec<f32> = (0..need.len())
+            .filter(|&e| need[e])
+            .flat_map(|e| row(row_of[e].expect("a deciding row runs the high level")))
+            .copied()
+            .collect();
+        let (picked, picked_log_prob) = choose(&deciding, n, rng);
+        let mut picks = picked.into_iter().zip(picked_log_prob);
+        let (mut act, mut subgoals, mut trace) = (HeadAct::default(), Vec::new(), Vec::new());
+        let tracing = memory.tracing;
+        for (e, st) in memory.envs.iter_mut().enumerate() {
+            let graph = st.graph.as_ref().expect("global model keeps a graph");
+            let (pos, heading) = ([pose[e * 3], pose[e * 3 + 1]], pose[e * 3 + 2]);
+            let old = st.subgoal;
+            let mut log_prob = 0.0;
+            if need[e] {
+                let (pick, pick_log_prob) = picks.next().expect("one pick per deciding row");
+                // Sampling's last-bucket fallback could land on a padded node; the goal node
+                // is always a candidate.
+                (st.subgoal, log_prob) = if graph.is_candidate(pick) {
+                    (pick, pick_log_prob)
+                } else {
+                    let l = row(row_of[e].expect("deciding row"));
+                    (GOAL_NODE, l[GOAL_NODE] - log_normaliser(l))
+                };
+                st.since_high = 0;
+            }
+            st.since_high += 1;
+            let (dist, bearing) = graph.relative(st.subgoal, pos, heading);
+            act.action.push(st.subgoal);
+            act.log_prob.push(log_prob);
+            act.acted.push(need[e]);
+            act.value.push(row_of[e].map_or(0.0, |k| scores.values[k]));
+            subgoals.push(Subgoal {
+                node: st.subgoal,
+                dist,
+                bearing,
+                decided: need[e],
+                switched: need[e] && old != st.subgoal,
+            });
+            let Some(k) = row_of[e].filter(|_| tracing) else {
+                continue;
+            };
+            let slice = |v: &Option<Vec<f32>>| {
+                v.as_ref()
+                    .map_or(Vec::new(), |v| v[k * n..(k + 1) * n].to_vec())
+            };
+            trace.push(TraceStep {
+                nodes: graph.nodes.iter().map(|node| node.pos).collect(),
+                node_kinds: graph.nodes.iter().map(|node| node.kind).collect(),
+                q_h: slice(&scores.q_h),
+                risk: slice(&scores.risk),
+                feasibility: slice(&scores.feasibility),
+                score: row(k).to_vec(),
+                ..TraceStep::default()
+            });
+        }
+        HighStep {
+            head: Some(act),
+            subgoals,
+            trace,
+        }
+    }
+}
