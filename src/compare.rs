@@ -38,18 +38,22 @@ pub fn compare(
         .iter()
         .map(|m| {
             let (xa, xb) = (values(&a, m)?, values(&b, m)?);
-            let testable = |x: &[f64]| x.len() >= 2;
-            let varies = |x: &[f64]| x.iter().any(|&v| v != x[0]);
-            let welch = (testable(&xa) && testable(&xb) && (varies(&xa) || varies(&xb)))
-                .then(|| welch_t_test(&xa, &xb));
             Ok(MetricComparison {
                 metric: m.clone(),
                 a: summarize(&xa),
                 b: summarize(&xb),
-                welch,
+                welch: welch_if_testable(&xa, &xb),
             })
         })
         .collect()
+}
+
+/// Welch's test of `a` against `b`, or `None` when a group has fewer than two values or
+/// neither varies (the test is undefined).
+pub fn welch_if_testable(a: &[f64], b: &[f64]) -> Option<Welch> {
+    let testable = |x: &[f64]| x.len() >= 2;
+    let varies = |x: &[f64]| x.iter().any(|&v| v != x[0]);
+    (testable(a) && testable(b) && (varies(a) || varies(b))).then(|| welch_t_test(a, b))
 }
 
 fn read_all(paths: &[PathBuf]) -> Result<Vec<(PathBuf, serde_json::Value)>, CompareError> {

@@ -13,7 +13,7 @@ use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
 use hwmrl_envs::VecEnv;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::checkpoint;
 use crate::config::{EnvConfig, Experiment};
@@ -22,7 +22,7 @@ use crate::stats::{std_population, summarize, Summary};
 use crate::trainer::TrainError;
 
 /// How evaluation picks actions.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum EvalPolicy {
     /// The most probable action of every head.

@@ -12,6 +12,7 @@ pub mod config;
 pub mod curriculum;
 pub mod env_factory;
 pub mod eval;
+pub mod experiment;
 pub mod gae;
 pub mod grad;
 pub mod logging;

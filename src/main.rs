@@ -141,6 +141,10 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Experiments as code: train, evaluate and report every (method, family, seed) cell of an
+    /// experiment file (`configs/experiments/`).
+    #[command(subcommand)]
+    Experiment(ExperimentCommand),
     /// Navigation: replay one greedy episode of a run as a trace (JSONL) and a top-down PNG
     /// with the path, graph nodes, sub-goals and predicted risk.
     Replay {
@@ -157,6 +161,36 @@ enum Command {
         out: PathBuf,
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
+    },
+}
+
+#[derive(Subcommand)]
+enum ExperimentCommand {
+    /// Train and evaluate every cell without a result (a killed cell's run resumes), writing
+    /// one result folder per cell.
+    Run {
+        file: PathBuf,
+        /// Only the cells whose `METHOD/FAMILY/seed-S` matches this glob, e.g. `hwm/*` or
+        /// `*/hm3d/*`.
+        #[arg(long, value_name = "PATTERN")]
+        only: Option<String>,
+        /// Cells run side by side.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Where result folders go.
+        #[arg(long, default_value = "results")]
+        results: PathBuf,
+        /// Where run directories (checkpoints) go.
+        #[arg(long, default_value = "runs")]
+        runs: PathBuf,
+    },
+    /// Write OUT/EXPERIMENT.md and its figures from the result folders alone.
+    Report {
+        file: PathBuf,
+        #[arg(long, default_value = "results")]
+        results: PathBuf,
+        #[arg(long, default_value = "docs/results")]
+        out: PathBuf,
     },
 }
 
@@ -246,13 +280,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 }
                 write_config(&run_dir, run_dir_given, &loaded.config)?;
             }
-            let stop = Arc::new(AtomicBool::new(false));
-            let flag = stop.clone();
-            ctrlc::set_handler(move || {
-                eprintln!("interrupted: finishing this update and saving a checkpoint");
-                flag.store(true, Ordering::SeqCst);
-            })
-            .map_err(|e| fail(1, e))?;
+            let stop = stop_on_ctrl_c()?;
             let opts = TrainOptions {
                 run_dir: run_dir.clone(),
                 resume: resuming,
@@ -387,6 +415,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             Ok(())
         }
+        Command::Experiment(cmd) => experiment(cmd),
         Command::Replay {
             run_dir,
             seed,
@@ -419,6 +448,70 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
     }
+}
+
+fn experiment(cmd: ExperimentCommand) -> Result<(), Failure> {
+    use hwmrl::experiment::{self, cell, report, run};
+    match cmd {
+        ExperimentCommand::Run {
+            file,
+            only,
+            jobs,
+            results,
+            runs,
+        } => {
+            let only = only
+                .map(|p| glob::Pattern::new(&p).map_err(|e| fail(2, format!("--only {p}: {e}"))))
+                .transpose()?;
+            if jobs == 0 {
+                return Err(fail(2, "--jobs: must be >= 1"));
+            }
+            let spec = experiment::load(&file)?;
+            let cells = cell::resolve(&spec)?;
+            let stop = stop_on_ctrl_c()?;
+            let opts = run::RunOptions {
+                runs,
+                results,
+                only,
+                jobs,
+                stop,
+            };
+            let summary = run::run(&spec, &cells, &opts);
+            println!(
+                "{} cells finished, {} already had a result, {} interrupted, {} failed",
+                summary.finished.len(),
+                summary.skipped,
+                summary.interrupted.len(),
+                summary.failed.len()
+            );
+            match summary.failed.first() {
+                Some((id, e)) => Err(fail(1, format!("{id}: {e}"))),
+                None => Ok(()),
+            }
+        }
+        ExperimentCommand::Report { file, results, out } => {
+            let spec = experiment::load(&file)?;
+            let written = report::write(&spec, &results, &out).map_err(|e| fail(1, e))?;
+            println!(
+                "wrote {} and {} figures",
+                written.report.display(),
+                written.figures.len()
+            );
+            Ok(())
+        }
+    }
+}
+
+/// A flag Ctrl-C sets: training finishes its update, checkpoints and stops.
+fn stop_on_ctrl_c() -> Result<Arc<AtomicBool>, Failure> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || {
+        eprintln!("interrupted: finishing this update and saving a checkpoint");
+        flag.store(true, Ordering::SeqCst);
+    })
+    .map_err(|e| fail(1, e))?;
+    Ok(stop)
 }
 
 /// A run's stored config with evaluation overrides: `--split` and `--scenario` are shorthands

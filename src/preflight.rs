@@ -63,7 +63,7 @@ pub const MAX_PARAMS: usize = 50_000_000;
 
 /// The spaces of one env built from `cfg` and reset once (which samples a scene and an
 /// episode); the error's key is relative to the env section.
-fn spaces_of(cfg: &EnvConfig, seed: u64) -> Result<Spaces, Invalid> {
+pub fn spaces_of(cfg: &EnvConfig, seed: u64) -> Result<Spaces, Invalid> {
     let mut env = make_env(cfg).map_err(|e| e.invalid())?;
     let mut obs = ObsBatch::zeros(env.observation_space(), 1);
     env.reset(Some(seed), &mut obs.row_mut(0))

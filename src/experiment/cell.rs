@@ -1,0 +1,205 @@
+//! Cells: one (method, family, seed) of an experiment with its resolved training config, and
+//! the evaluation envs derived from it. [`resolve`] checks every cell before anything runs —
+//! the method's config with the experiment's overrides through [`preflight`], and each
+//! evaluation env (every scenario and sweep count) built once — so that a bad override or a
+//! pedestrian count a family's scenes cannot hold is a located error of the experiment file.
+
+use std::path::{Path, PathBuf};
+
+use hwmrl_envs::check::Invalid;
+use hwmrl_envs::nav::ObstaclePreset;
+
+use super::spec::{EvalProtocol, LoadedSpec};
+use crate::config::{ConfigError, EnvConfig, Experiment, Loaded};
+use crate::preflight;
+
+/// One cell and its config, ready to train.
+#[derive(Clone, Debug)]
+pub struct Cell {
+    pub method: String,
+    pub family: String,
+    pub seed: u64,
+    pub config: Experiment,
+}
+
+impl Cell {
+    /// `METHOD/FAMILY/seed-S`: the cell's folder below the experiment's, and what `--only`
+    /// matches.
+    pub fn id(&self) -> String {
+        cell_path(&self.method, &self.family, self.seed)
+    }
+
+    /// The cell's folder below `root/EXPERIMENT`.
+    pub fn dir(&self, root: &Path, experiment: &str) -> PathBuf {
+        root.join(experiment).join(self.id())
+    }
+}
+
+/// `METHOD/FAMILY/seed-S`.
+pub fn cell_path(method: &str, family: &str, seed: u64) -> String {
+    format!("{method}/{family}/seed-{seed}")
+}
+
+/// What one evaluation of a cell is: a scenario, or a sweep count of pedestrians.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EvalCase {
+    Scenario(ObstaclePreset),
+    Pedestrians(usize),
+}
+
+impl EvalCase {
+    /// The experiment-file key that asked for this evaluation.
+    fn key(self) -> &'static str {
+        match self {
+            EvalCase::Scenario(_) => "eval.scenarios",
+            EvalCase::Pedestrians(_) => "eval.sweep.counts",
+        }
+    }
+}
+
+/// Every evaluation of the protocol, scenarios first.
+pub fn eval_cases(eval: &EvalProtocol) -> Vec<EvalCase> {
+    let scenarios = eval.scenarios.iter().map(|&s| EvalCase::Scenario(s));
+    let sweep = eval.sweep.counts.iter().map(|&n| EvalCase::Pedestrians(n));
+    scenarios.chain(sweep).collect()
+}
+
+/// The env a cell is evaluated on: its training env on the protocol's split, with the case's
+/// obstacles (the preset's, or the sweep scenario's at a count).
+pub fn eval_env(base: &EnvConfig, eval: &EvalProtocol, case: EvalCase) -> EnvConfig {
+    let mut env = base.clone();
+    if let EnvConfig::Nav(nav) = &mut env {
+        nav.nav.split = eval.split;
+        let obstacles = &mut nav.nav.obstacles;
+        match case {
+            EvalCase::Scenario(preset) => obstacles.preset = preset,
+            EvalCase::Pedestrians(n) => {
+                obstacles.preset = eval.sweep.scenario;
+                obstacles.count = Some(n);
+            }
+        }
+    }
+    env
+}
+
+/// The `--set` arguments of a cell: its family, the experiment's overrides, the family's,
+/// then the seed. Each comes with the experiment-file key that set it.
+fn cell_sets(spec: &LoadedSpec, family: &str, seed: u64) -> Vec<(String, Option<String>)> {
+    let s = spec.spec();
+    let mut sets = vec![(format!("env.nav.family={family}"), None)];
+    let overrides = [
+        ("set".to_string(), &s.set),
+        (format!("families.{family}.set"), &s.families[family].set),
+    ];
+    for (prefix, map) in overrides {
+        for (k, v) in map {
+            let key = k.as_str().unwrap_or_default();
+            sets.push((
+                format!("{key}={}", yaml_value(v)),
+                Some(format!("{prefix}.{key}")),
+            ));
+        }
+    }
+    sets.push((format!("seed={seed}"), None));
+    sets
+}
+
+/// A value as `--set` parses it (YAML in flow style where it fits).
+fn yaml_value(v: &serde_yaml::Value) -> String {
+    crate::config::to_yaml(v).trim_end().to_string()
+}
+
+/// Every cell of the experiment in table order (method, family, seed), each config loaded
+/// and checked, its evaluation envs built once.
+pub fn resolve(spec: &LoadedSpec) -> Result<Vec<Cell>, ConfigError> {
+    let s = spec.spec();
+    let mut cells = Vec::new();
+    for (i, method) in s.methods.iter().enumerate() {
+        check_nav(spec, i)?;
+        for family in s.families.keys() {
+            for (k, &seed) in s.seeds.iter().enumerate() {
+                let sets = cell_sets(spec, family, seed);
+                let args: Vec<String> = sets.iter().map(|(a, _)| a.clone()).collect();
+                // Envs and agent are built once per (method, family): the seed changes neither.
+                let loaded = if k == 0 {
+                    preflight::load(&method.config, &args)
+                } else {
+                    crate::config::load(&method.config, &args)
+                }
+                .map_err(|e| blame_override(spec, &sets, e))?;
+                if k == 0 {
+                    check_cell(spec, i, &loaded)?;
+                }
+                cells.push(Cell {
+                    method: method.name.clone(),
+                    family: family.clone(),
+                    seed,
+                    config: loaded.config,
+                });
+            }
+        }
+    }
+    Ok(cells)
+}
+
+/// An error the experiment's own override caused is placed at that override's line.
+fn blame_override(
+    spec: &LoadedSpec,
+    sets: &[(String, Option<String>)],
+    e: ConfigError,
+) -> ConfigError {
+    let from = sets
+        .iter()
+        .find_map(|(arg, key)| (e.origin == format!("--set {arg}")).then_some(key.as_ref()));
+    match from.flatten() {
+        Some(key) => {
+            let inner = e.key.map_or(e.message.clone(), |k| format!("{k}: {}", e.message));
+            spec.error(key, inner)
+        }
+        None => e,
+    }
+}
+
+/// A method's own config (before any override) is of the navigation world.
+fn check_nav(spec: &LoadedSpec, method: usize) -> Result<(), ConfigError> {
+    let m = &spec.spec().methods[method];
+    let own: Loaded<Experiment> = crate::config::load(&m.config, &[])?;
+    if own.config.env.nav().is_some() {
+        return Ok(());
+    }
+    Err(spec.error(
+        &format!("methods.{method}.config"),
+        format!(
+            "`{}`: an experiment needs the navigation env (`nav`), got `{}`",
+            m.name,
+            own.config.env.id()
+        ),
+    ))
+}
+
+/// Every evaluation env of the cell builds (e.g. the sweep's pedestrians fit its scenes).
+fn check_cell(
+    spec: &LoadedSpec,
+    method: usize,
+    loaded: &Loaded<Experiment>,
+) -> Result<(), ConfigError> {
+    let exp = &loaded.config;
+    let name = &spec.spec().methods[method].name;
+    let eval = &spec.spec().eval;
+    for case in eval_cases(eval) {
+        let env = eval_env(&exp.env, eval, case);
+        preflight::spaces_of(&env, exp.seed).map_err(|e: Invalid| {
+            spec.error(
+                case.key(),
+                format!("`{name}` ({}): {e}", nav_family_name(&env)),
+            )
+        })?;
+    }
+    Ok(())
+}
+
+fn nav_family_name(env: &EnvConfig) -> String {
+    env.nav()
+        .map(|n| crate::config::to_yaml(&n.family).trim_end().to_string())
+        .unwrap_or_default()
+}

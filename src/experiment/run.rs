@@ -1,0 +1,251 @@
+//! `experiment run`: every cell without a result is trained (or its killed run resumed from
+//! the latest checkpoint), evaluated at once on each scenario and the density sweep, and
+//! written as one result folder. Cells run one after another, or `jobs` at a time on threads
+//! of this process (each cell's training is single-process already; a thread pool keeps the
+//! cells' order and the Ctrl-C handling in one place).
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use super::cell::{eval_cases, eval_env, Cell, EvalCase};
+use super::provenance::{self, Commit};
+use super::results::{self, CellInfo, Files, SweepPoint};
+use super::spec::LoadedSpec;
+use crate::checkpoint;
+use crate::config::to_yaml;
+use crate::eval::{evaluate, EvalOptions, EvalReport};
+use crate::progress::ProgressReporter;
+use crate::trainer::{train, TrainError, TrainOptions};
+
+/// Where things go and how many cells run at once.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Run directories: `runs/EXPERIMENT/METHOD/FAMILY/seed-S`.
+    pub runs: PathBuf,
+    /// Result folders: `results/EXPERIMENT/METHOD/FAMILY/seed-S`.
+    pub results: PathBuf,
+    /// Only cells whose `METHOD/FAMILY/seed-S` matches this glob.
+    pub only: Option<glob::Pattern>,
+    pub jobs: usize,
+    /// Set by Ctrl-C: running cells checkpoint and stop, no new cell starts.
+    pub stop: Arc<AtomicBool>,
+}
+
+/// What a run did.
+#[derive(Debug, Default)]
+pub struct RunSummary {
+    /// Cells that already had a result.
+    pub skipped: usize,
+    pub finished: Vec<String>,
+    /// Cells stopped by Ctrl-C (their runs resume next time).
+    pub interrupted: Vec<String>,
+    /// Cells that failed, with the error.
+    pub failed: Vec<(String, String)>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum CellError {
+    #[error(transparent)]
+    Train(#[from] TrainError),
+    #[error("{0}")]
+    Io(String),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> CellError + '_ {
+    move |e| CellError::Io(format!("{}: {e}", path.display()))
+}
+
+enum Outcome {
+    Finished,
+    Interrupted,
+}
+
+/// Run every selected cell of `cells` that has no result.
+pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
+    let mut summary = RunSummary::default();
+    let selected: Vec<&Cell> = cells
+        .iter()
+        .filter(|c| opts.only.as_ref().is_none_or(|p| p.matches(&c.id())))
+        .collect();
+    let pending: Vec<&Cell> = selected
+        .iter()
+        .copied()
+        .filter(|c| !results::is_done(&result_parent(c, spec, opts), c.seed))
+        .collect();
+    summary.skipped = selected.len() - pending.len();
+    eprintln!(
+        "experiment {}: {} cells selected, {} with a result, {} to run",
+        spec.name,
+        selected.len(),
+        summary.skipped,
+        pending.len()
+    );
+    let commit = provenance::current();
+    let next = AtomicUsize::new(0);
+    let done = Mutex::new(summary);
+    let worker = || loop {
+        let i = next.fetch_add(1, Ordering::SeqCst);
+        if i >= pending.len() || opts.stop.load(Ordering::SeqCst) {
+            break;
+        }
+        let cell = pending[i];
+        let id = cell.id();
+        eprintln!("[{}/{}] {id}: start", i + 1, pending.len());
+        let outcome = run_cell(spec, cell, opts, &commit);
+        let mut s = done.lock().unwrap_or_else(|p| p.into_inner());
+        match outcome {
+            Ok(Outcome::Finished) => {
+                eprintln!("[{}/{}] {id}: done", i + 1, pending.len());
+                s.finished.push(id);
+            }
+            Ok(Outcome::Interrupted) => s.interrupted.push(id),
+            Err(e) => {
+                eprintln!("[{}/{}] {id}: failed: {e}", i + 1, pending.len());
+                s.failed.push((id, e.to_string()));
+            }
+        }
+    };
+    std::thread::scope(|scope| {
+        for _ in 0..opts.jobs.max(1) {
+            scope.spawn(worker);
+        }
+    });
+    done.into_inner().unwrap_or_else(|p| p.into_inner())
+}
+
+fn result_parent(cell: &Cell, spec: &LoadedSpec, opts: &RunOptions) -> PathBuf {
+    opts.results
+        .join(&spec.name)
+        .join(&cell.method)
+        .join(&cell.family)
+}
+
+/// Train (or resume), evaluate and write one cell.
+fn run_cell(
+    spec: &LoadedSpec,
+    cell: &Cell,
+    opts: &RunOptions,
+    commit: &Commit,
+) -> Result<Outcome, CellError> {
+    let run_dir = cell.dir(&opts.runs, &spec.name);
+    let config_yaml = to_yaml(&cell.config);
+    let resume = prepare_run(&run_dir, &config_yaml)?;
+    let steps_before = if resume {
+        resumed_env_steps(&run_dir)?
+    } else {
+        0
+    };
+    let progress = if opts.jobs > 1 {
+        ProgressReporter::Silent
+    } else {
+        ProgressReporter::from_config(cell.config.logging.progress)
+    };
+    let train_opts = TrainOptions {
+        run_dir: run_dir.clone(),
+        resume,
+        max_updates: None,
+        stop: opts.stop.clone(),
+        progress,
+    };
+    let start = Instant::now();
+    let trained = train(&cell.config, &train_opts)?;
+    let train_wall_s = start.elapsed().as_secs_f64();
+    if trained.interrupted {
+        return Ok(Outcome::Interrupted);
+    }
+    let start = Instant::now();
+    let mut files = evaluations(spec, cell, &run_dir)?;
+    let eval_wall_s = start.elapsed().as_secs_f64();
+    let env_steps_trained = trained.env_steps - steps_before;
+    let info = CellInfo {
+        experiment: spec.name.clone(),
+        method: cell.method.clone(),
+        family: cell.family.clone(),
+        seed: cell.seed,
+        commit: commit.clone(),
+        train_wall_s,
+        eval_wall_s,
+        env_steps: trained.env_steps,
+        env_steps_trained,
+        env_steps_per_s: env_steps_trained as f64 / train_wall_s.max(1e-9),
+        resumed: resume,
+    };
+    files.insert("cell.json".into(), pretty(&info));
+    files.insert("config.yaml".into(), config_yaml.into_bytes());
+    let curve = results::validation_rows(&run_dir.join("metrics.jsonl"));
+    files.insert("curve.json".into(), pretty(&curve));
+    let parent = result_parent(cell, spec, opts);
+    results::write_cell(&parent, cell.seed, &files).map_err(io(&parent))?;
+    Ok(Outcome::Finished)
+}
+
+/// Make the run directory ready; `true` when its checkpoint is resumed. A run of another
+/// config (the method or the overrides changed since) is started over.
+fn prepare_run(run_dir: &Path, config_yaml: &str) -> Result<bool, CellError> {
+    let config_path = run_dir.join("config.yaml");
+    let same_config = std::fs::read_to_string(&config_path).is_ok_and(|c| c == config_yaml);
+    if checkpoint::exists(run_dir) && same_config {
+        return Ok(true);
+    }
+    if run_dir.exists() {
+        if !same_config {
+            eprintln!(
+                "{}: holds a run of another config; starting it over",
+                run_dir.display()
+            );
+        }
+        std::fs::remove_dir_all(run_dir).map_err(io(run_dir))?;
+    }
+    std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
+    checkpoint::write_atomic(&config_path, config_yaml.as_bytes()).map_err(io(&config_path))?;
+    Ok(false)
+}
+
+/// The env steps of the checkpoint a run resumes from.
+fn resumed_env_steps(run_dir: &Path) -> Result<u64, CellError> {
+    let ckpt = checkpoint::latest(run_dir).map_err(TrainError::from)?;
+    let state: serde_json::Value = checkpoint::load_state(&ckpt).map_err(TrainError::from)?;
+    Ok(state["env_steps"].as_u64().unwrap_or(0))
+}
+
+/// Every evaluation of the protocol on the cell's latest checkpoint: `eval/P.json` per
+/// scenario and `sweep.json`.
+fn evaluations(spec: &LoadedSpec, cell: &Cell, run_dir: &Path) -> Result<Files, CellError> {
+    let eval = &spec.spec().eval;
+    let mut files = Files::new();
+    let mut sweep = Vec::new();
+    for case in eval_cases(eval) {
+        let env = eval_env(&cell.config.env, eval, case);
+        let episodes = match case {
+            EvalCase::Scenario(_) => eval.episodes,
+            EvalCase::Pedestrians(_) => eval.sweep.episodes,
+        };
+        let opts = EvalOptions {
+            episodes,
+            seed: eval.seed,
+            policy: eval.policy,
+            trace: None,
+        };
+        let report: EvalReport = evaluate(&cell.config, &env, run_dir, opts)?;
+        match case {
+            EvalCase::Scenario(p) => {
+                let name = to_yaml(&p).trim_end().to_string();
+                files.insert(format!("eval/{name}.json").into(), pretty(&report));
+            }
+            EvalCase::Pedestrians(n) => sweep.push(SweepPoint {
+                pedestrians: n,
+                eval: report,
+            }),
+        }
+    }
+    files.insert("sweep.json".into(), pretty(&sweep));
+    Ok(files)
+}
+
+fn pretty<T: serde::Serialize>(value: &T) -> Vec<u8> {
+    let mut text = serde_json::to_string_pretty(value).expect("results serialise");
+    text.push('\n');
+    text.into_bytes()
+}
