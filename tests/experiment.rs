@@ -1,0 +1,267 @@
+//! `hwmrl experiment`: the shipped smoke experiment runs and reports end to end; a run killed
+//! mid-cell completes on the rerun without losing or duplicating a cell; the report of a
+//! committed fixture of result folders regenerates byte for byte.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn hwmrl(args: &[&str]) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_hwmrl"));
+    cmd.arg("experiment")
+        .args(args)
+        .current_dir(common::workspace())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    cmd
+}
+
+fn succeed(cmd: &mut Command) -> Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// `experiment run FILE` into `dir/runs` and `dir/results`.
+fn run(file: &Path, dir: &Path) -> Command {
+    let (runs, results) = (dir.join("runs"), dir.join("results"));
+    hwmrl(&["run", s(file), "--runs", s(&runs), "--results", s(&results)])
+}
+
+fn report(file: &Path, results: &Path, out: &Path) -> Command {
+    hwmrl(&["report", s(file), "--results", s(results), "--out", s(out)])
+}
+
+/// The `seed-*` folders (complete or temporary) below `parent`.
+fn seed_folders(parent: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(parent)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
+#[test]
+fn the_smoke_experiment_runs_and_reports_every_cell() {
+    let tmp = common::tempdir();
+    let file = common::workspace().join("configs/experiments/smoke.yaml");
+    let out = succeed(&mut run(&file, tmp.path()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("4 cells finished, 0 already had a result"), "{stdout}");
+
+    let results = tmp.path().join("results");
+    let head = Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .current_dir(common::workspace())
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    for method in ["hwm", "ppo_e2e"] {
+        for family in ["apartment", "hm3d"] {
+            let cell = results.join("smoke").join(method).join(family).join("seed-0");
+            let info: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(cell.join("cell.json")).unwrap())
+                    .unwrap();
+            assert_eq!(info["method"], method);
+            assert_eq!(info["family"], family);
+            assert_eq!(info["env_steps"], 64, "two updates of 2 envs x 16 steps");
+            assert_eq!(info["resumed"], false);
+            assert_eq!(info["commit"].as_str().map(str::to_string), head);
+            let config = std::fs::read_to_string(cell.join("config.yaml")).unwrap();
+            assert!(config.contains(&format!("family: {family}")), "{config}");
+            for scenario in ["static", "dense"] {
+                let eval: serde_json::Value = serde_json::from_str(
+                    &std::fs::read_to_string(cell.join(format!("eval/{scenario}.json"))).unwrap(),
+                )
+                .unwrap();
+                assert_eq!(eval["episodes"], 2);
+                assert!(eval["sr"].is_number() && eval["cr"].is_number(), "{eval}");
+            }
+            let sweep: Vec<serde_json::Value> =
+                serde_json::from_str(&std::fs::read_to_string(cell.join("sweep.json")).unwrap())
+                    .unwrap();
+            let counts: Vec<u64> = sweep
+                .iter()
+                .map(|p| p["pedestrians"].as_u64().unwrap())
+                .collect();
+            assert_eq!(counts, [0, 8, 16]);
+            assert!(cell.join("curve.json").is_file());
+        }
+    }
+
+    // A second run finds every cell done and trains nothing.
+    let out = succeed(&mut run(&file, tmp.path()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("0 cells finished, 4 already had a result"), "{stdout}");
+
+    let docs = tmp.path().join("docs");
+    succeed(&mut report(&file, &results, &docs));
+    let text = std::fs::read_to_string(docs.join("smoke.md")).unwrap();
+    for family in ["## apartment", "## hm3d"] {
+        assert!(text.contains(family), "{text}");
+    }
+    // Every method in every (family, scenario) table has its seed.
+    assert_eq!(text.matches("| hwm (reference) | 1/1 | ").count(), 4, "{text}");
+    assert_eq!(text.matches("| ppo_e2e | 1/1 | ").count(), 4, "{text}");
+    assert!(text.contains("0.752 ± 0.023"), "the paper's numbers: {text}");
+    for fig in [
+        "val_sr_apartment.svg",
+        "val_sr_hm3d.svg",
+        "cr.svg",
+        "sweep_apartment.svg",
+        "sweep_hm3d.svg",
+    ] {
+        let svg = std::fs::read_to_string(docs.join("smoke").join(fig)).unwrap();
+        assert!(svg.starts_with("<svg") && svg.len() > 1000, "{fig}: {svg}");
+        assert!(text.contains(&format!("(smoke/{fig})")), "{fig} linked");
+    }
+}
+
+/// One method, one family, two seeds of about twenty short updates, checkpointed every update.
+fn killable_experiment(dir: &Path) -> PathBuf {
+    let ppo = common::workspace().join("configs/ppo_nav.yaml");
+    let text = format!(
+        "methods:\n  - {{name: ppo, config: '{}'}}\nseeds: [0, 1]\nfamilies: {{apartment: {{}}}}
+set:
+  env.num_envs: 2
+  env.threads: 1
+  env.nav.resolution: 16
+  env.nav.max_steps: 20
+  trainer.n_steps: 16
+  trainer.batch_size: 32
+  trainer.total_steps: 640
+  trainer.checkpoint_every: 1
+  logging.tensorboard: false
+  logging.progress: lines
+eval: {{scenarios: [dense], episodes: 2, sweep: {{counts: [2], episodes: 1}}}}
+",
+        ppo.display()
+    );
+    let path = dir.join("kill.yaml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_run_killed_mid_cell_completes_on_the_rerun_without_losing_or_duplicating_a_cell() {
+    let tmp = common::tempdir();
+    let file = killable_experiment(tmp.path());
+    let parent = tmp.path().join("results/kill/ppo/apartment");
+    let second_run = tmp.path().join("runs/kill/ppo/apartment/seed-1");
+    let mut child = run(&file, tmp.path()).spawn().unwrap();
+    // Kill once the second cell's training has checkpointed: the first cell is complete.
+    let deadline = Instant::now() + Duration::from_secs(300);
+    while !second_run.join("checkpoints/latest").exists() {
+        assert!(Instant::now() < deadline, "no checkpoint of the second cell");
+        assert!(child.try_wait().unwrap().is_none(), "finished before the kill");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert_eq!(seed_folders(&parent), ["seed-0"]);
+    let first = std::fs::read(parent.join("seed-0/cell.json")).unwrap();
+    // What a kill while the result folder was being written leaves: not counted, replaced.
+    std::fs::create_dir_all(parent.join(".seed-1.tmp/eval")).unwrap();
+    std::fs::write(parent.join(".seed-1.tmp/eval/dense.json"), "{\"sr\": 0.").unwrap();
+    assert!(succeed(&mut report(&file, &tmp.path().join("results"), &tmp.path().join("docs")))
+        .status
+        .success());
+    let text = std::fs::read_to_string(tmp.path().join("docs/kill.md")).unwrap();
+    assert!(text.contains("| ppo (reference) | 1/2 |"), "{text}");
+
+    let out = succeed(&mut run(&file, tmp.path()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("1 cells finished, 1 already had a result"), "{stdout}");
+    assert_eq!(seed_folders(&parent), ["seed-0", "seed-1"]);
+    assert_eq!(std::fs::read(parent.join("seed-0/cell.json")).unwrap(), first, "not redone");
+    let second: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(parent.join("seed-1/cell.json")).unwrap())
+            .unwrap();
+    assert_eq!(second["resumed"], true, "{second}");
+    assert_eq!(second["env_steps"], 640);
+    assert!(second["env_steps_trained"].as_u64().unwrap() < 640, "{second}");
+    // The resumed run logged every update once.
+    let log = std::fs::read_to_string(second_run.join("metrics.jsonl")).unwrap();
+    let updates: Vec<u64> = log
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["update"].as_u64().unwrap())
+        .collect();
+    assert_eq!(updates, (1..=20).collect::<Vec<_>>());
+
+    let docs = tmp.path().join("docs");
+    succeed(&mut report(&file, &tmp.path().join("results"), &docs));
+    let text = std::fs::read_to_string(docs.join("kill.md")).unwrap();
+    assert!(text.contains("| ppo (reference) | 2/2 |"), "{text}");
+}
+
+/// The fixture: hand-made result folders of two methods on two families, three seeds (one
+/// missing), with validation curves; its report and figures are committed beside it.
+fn fixture() -> PathBuf {
+    common::workspace().join("tests/fixtures/experiment")
+}
+
+#[test]
+fn the_report_of_committed_results_regenerates_byte_for_byte() {
+    let tmp = common::tempdir();
+    let fixture = fixture();
+    succeed(&mut report(
+        &fixture.join("fixture.yaml"),
+        &fixture.join("results"),
+        tmp.path(),
+    ));
+    let expected = fixture.join("expected");
+    let mut files = vec![PathBuf::from("fixture.md")];
+    for entry in std::fs::read_dir(expected.join("fixture")).unwrap() {
+        files.push(Path::new("fixture").join(entry.unwrap().file_name()));
+    }
+    files.sort();
+    let written: Vec<PathBuf> = std::fs::read_dir(tmp.path().join("fixture"))
+        .unwrap()
+        .map(|e| Path::new("fixture").join(e.unwrap().file_name()))
+        .collect();
+    assert_eq!(written.len() + 1, files.len(), "{written:?} against {files:?}");
+    for f in files {
+        let (got, want) = (tmp.path().join(&f), expected.join(&f));
+        assert!(
+            std::fs::read(&got).unwrap() == std::fs::read(&want).unwrap(),
+            "{} differs from {}; regenerate with `hwmrl experiment report \
+             tests/fixtures/experiment/fixture.yaml --results tests/fixtures/experiment/results \
+             --out tests/fixtures/experiment/expected` if the change is meant",
+            got.display(),
+            want.display()
+        );
+    }
+}
+
+#[test]
+fn the_fixture_report_holds_the_statistics_scipy_gives() {
+    // hwm apartment dense SR over seeds 0, 1, 2: 0.70, 0.74, 0.78; ppo: 0.60, 0.66 (seed 2
+    // missing). statistics.stdev and scipy.stats.ttest_ind(ppo, hwm, equal_var=False):
+    // hwm 0.740 ± 0.040, CI half-width t(0.975, 2)·0.04/√3 = 0.0994; ppo 0.630 ± 0.0424, CI
+    // 0.381; Welch p = 0.0923 (t = −2.905, dof = 2.158) of ppo against hwm (scipy 1.17.1).
+    let text = std::fs::read_to_string(fixture().join("expected/fixture.md")).unwrap();
+    let table = text
+        .split("### dense (headline)")
+        .nth(1)
+        .unwrap()
+        .split("###")
+        .next()
+        .unwrap();
+    assert!(table.contains("| hwm (reference) | 3/3 | 0.740 ± 0.040 [±0.099]"), "{table}");
+    assert!(table.contains("| ppo_e2e | 2/3 | 0.630 ± 0.042 [±0.381, p 0.092]"), "{table}");
+}
