@@ -59,9 +59,13 @@ fn seed_folders(parent: &Path) -> Vec<String> {
 fn the_smoke_experiment_runs_and_reports_every_cell() {
     let tmp = common::tempdir();
     let file = common::workspace().join("configs/experiments/smoke.yaml");
-    let out = succeed(&mut run(&file, tmp.path()));
+    // Two cells side by side (the result is the same folders as one at a time).
+    let out = succeed(run(&file, tmp.path()).args(["--jobs", "2"]));
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("4 cells finished, 0 already had a result"), "{stdout}");
+    assert!(
+        stdout.contains("4 cells finished, 0 already had a result"),
+        "{stdout}"
+    );
 
     let results = tmp.path().join("results");
     let head = Command::new("git")
@@ -73,7 +77,11 @@ fn the_smoke_experiment_runs_and_reports_every_cell() {
         .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
     for method in ["hwm", "ppo_e2e"] {
         for family in ["apartment", "hm3d"] {
-            let cell = results.join("smoke").join(method).join(family).join("seed-0");
+            let cell = results
+                .join("smoke")
+                .join(method)
+                .join(family)
+                .join("seed-0");
             let info: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(cell.join("cell.json")).unwrap())
                     .unwrap();
@@ -107,7 +115,10 @@ fn the_smoke_experiment_runs_and_reports_every_cell() {
     // A second run finds every cell done and trains nothing.
     let out = succeed(&mut run(&file, tmp.path()));
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("0 cells finished, 4 already had a result"), "{stdout}");
+    assert!(
+        stdout.contains("0 cells finished, 4 already had a result"),
+        "{stdout}"
+    );
 
     let docs = tmp.path().join("docs");
     succeed(&mut report(&file, &results, &docs));
@@ -116,9 +127,16 @@ fn the_smoke_experiment_runs_and_reports_every_cell() {
         assert!(text.contains(family), "{text}");
     }
     // Every method in every (family, scenario) table has its seed.
-    assert_eq!(text.matches("| hwm (reference) | 1/1 | ").count(), 4, "{text}");
+    assert_eq!(
+        text.matches("| hwm (reference) | 1/1 | ").count(),
+        4,
+        "{text}"
+    );
     assert_eq!(text.matches("| ppo_e2e | 1/1 | ").count(), 4, "{text}");
-    assert!(text.contains("0.752 ± 0.023"), "the paper's numbers: {text}");
+    assert!(
+        text.contains("0.752 ± 0.023"),
+        "the paper's numbers: {text}"
+    );
     for fig in [
         "val_sr_apartment.svg",
         "val_sr_hm3d.svg",
@@ -167,8 +185,14 @@ fn a_run_killed_mid_cell_completes_on_the_rerun_without_losing_or_duplicating_a_
     // Kill once the second cell's training has checkpointed: the first cell is complete.
     let deadline = Instant::now() + Duration::from_secs(300);
     while !second_run.join("checkpoints/latest").exists() {
-        assert!(Instant::now() < deadline, "no checkpoint of the second cell");
-        assert!(child.try_wait().unwrap().is_none(), "finished before the kill");
+        assert!(
+            Instant::now() < deadline,
+            "no checkpoint of the second cell"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "finished before the kill"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     child.kill().unwrap();
@@ -178,28 +202,46 @@ fn a_run_killed_mid_cell_completes_on_the_rerun_without_losing_or_duplicating_a_
     // What a kill while the result folder was being written leaves: not counted, replaced.
     std::fs::create_dir_all(parent.join(".seed-1.tmp/eval")).unwrap();
     std::fs::write(parent.join(".seed-1.tmp/eval/dense.json"), "{\"sr\": 0.").unwrap();
-    assert!(succeed(&mut report(&file, &tmp.path().join("results"), &tmp.path().join("docs")))
-        .status
-        .success());
+    assert!(succeed(&mut report(
+        &file,
+        &tmp.path().join("results"),
+        &tmp.path().join("docs")
+    ))
+    .status
+    .success());
     let text = std::fs::read_to_string(tmp.path().join("docs/kill.md")).unwrap();
     assert!(text.contains("| ppo (reference) | 1/2 |"), "{text}");
 
     let out = succeed(&mut run(&file, tmp.path()));
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("1 cells finished, 1 already had a result"), "{stdout}");
+    assert!(
+        stdout.contains("1 cells finished, 1 already had a result"),
+        "{stdout}"
+    );
     assert_eq!(seed_folders(&parent), ["seed-0", "seed-1"]);
-    assert_eq!(std::fs::read(parent.join("seed-0/cell.json")).unwrap(), first, "not redone");
+    assert_eq!(
+        std::fs::read(parent.join("seed-0/cell.json")).unwrap(),
+        first,
+        "not redone"
+    );
     let second: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(parent.join("seed-1/cell.json")).unwrap())
             .unwrap();
     assert_eq!(second["resumed"], true, "{second}");
     assert_eq!(second["env_steps"], 640);
-    assert!(second["env_steps_trained"].as_u64().unwrap() < 640, "{second}");
+    assert!(
+        second["env_steps_trained"].as_u64().unwrap() < 640,
+        "{second}"
+    );
     // The resumed run logged every update once.
     let log = std::fs::read_to_string(second_run.join("metrics.jsonl")).unwrap();
     let updates: Vec<u64> = log
         .lines()
-        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["update"].as_u64().unwrap())
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["update"]
+                .as_u64()
+                .unwrap()
+        })
         .collect();
     assert_eq!(updates, (1..=20).collect::<Vec<_>>());
 
@@ -234,7 +276,11 @@ fn the_report_of_committed_results_regenerates_byte_for_byte() {
         .unwrap()
         .map(|e| Path::new("fixture").join(e.unwrap().file_name()))
         .collect();
-    assert_eq!(written.len() + 1, files.len(), "{written:?} against {files:?}");
+    assert_eq!(
+        written.len() + 1,
+        files.len(),
+        "{written:?} against {files:?}"
+    );
     for f in files {
         let (got, want) = (tmp.path().join(&f), expected.join(&f));
         assert!(
@@ -262,6 +308,12 @@ fn the_fixture_report_holds_the_statistics_scipy_gives() {
         .split("###")
         .next()
         .unwrap();
-    assert!(table.contains("| hwm (reference) | 3/3 | 0.740 ± 0.040 [±0.099]"), "{table}");
-    assert!(table.contains("| ppo_e2e | 2/3 | 0.630 ± 0.042 [±0.381, p 0.092]"), "{table}");
+    assert!(
+        table.contains("| hwm (reference) | 3/3 | 0.740 ± 0.040 [±0.099]"),
+        "{table}"
+    );
+    assert!(
+        table.contains("| ppo_e2e | 2/3 | 0.630 ± 0.042 [±0.381, p 0.092]"),
+        "{table}"
+    );
 }

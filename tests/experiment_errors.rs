@@ -135,11 +135,18 @@ fn expand(text: &str, dir: &Path) -> String {
 #[test]
 fn every_malformed_experiment_fails_with_one_located_error() {
     // The pieces above are what a valid file is made of.
-    assert!(CASES.iter().any(|c| c.text.starts_with(METHODS) && c.text.contains(REST)));
+    assert!(CASES
+        .iter()
+        .any(|c| c.text.starts_with(METHODS) && c.text.contains(REST)));
     for case in CASES {
         let tmp = common::tempdir();
         let dir = tmp.path();
-        std::fs::write(dir.join("bad.yaml"), "include: '{ws}/configs/ppo_nav.yaml'\nenv: {nav: {resolutio: 8}}\n".replace("{ws}", &common::workspace().display().to_string())).unwrap();
+        std::fs::write(
+            dir.join("bad.yaml"),
+            "include: '{ws}/configs/ppo_nav.yaml'\nenv: {nav: {resolutio: 8}}\n"
+                .replace("{ws}", &common::workspace().display().to_string()),
+        )
+        .unwrap();
         let file = dir.join("exp.yaml");
         std::fs::write(&file, expand(case.text, dir)).unwrap();
         let (runs, results, out) = (dir.join("runs"), dir.join("results"), dir.join("out"));
@@ -172,7 +179,12 @@ fn every_malformed_experiment_fails_with_one_located_error() {
             assert_eq!(output.status.code(), Some(2), "{what}: exit code; {stderr}");
             let lines: Vec<&str> = stderr.lines().collect();
             assert_eq!(lines.len(), 1, "{what}: one line, got {stderr}");
-            assert!(lines[0].contains(case.expect), "{what}: `{}` lacks `{}`", lines[0], case.expect);
+            assert!(
+                lines[0].contains(case.expect),
+                "{what}: `{}` lacks `{}`",
+                lines[0],
+                case.expect
+            );
             assert!(output.stdout.is_empty(), "{what}: nothing on stdout");
             for path in [&runs, &results, &out] {
                 assert!(!path.exists(), "{what}: {} written", path.display());

@@ -38,7 +38,14 @@ fn assert_solvable(mut c: NavConfig, what: &str, seeds: std::ops::Range<u64>) {
                 "{what} {seed}: geodesic {g}"
             );
             let mut reached = [0.0];
-            reachable_many(&w.grid, ep.spec.start, &[ep.spec.goal], g + 0.5, false, &mut reached);
+            reachable_many(
+                &w.grid,
+                ep.spec.start,
+                &[ep.spec.goal],
+                g + 0.5,
+                false,
+                &mut reached,
+            );
             assert_eq!(reached, [1.0], "{what} {seed}: goal unreachable");
             env.try_reset(None, &mut obs.row_mut(0)).unwrap();
         }
@@ -51,7 +58,10 @@ fn hm3d_presets_are_the_hm3d_family_and_solvable_on_every_split() {
         let c = preset(name);
         assert_eq!(c.family, Family::Hm3d, "{name}");
         let apartment = preset(&name.replace("hm3d", "nav"));
-        assert_eq!(c.obstacles, apartment.obstacles, "{name}: the same obstacles as nav_*");
+        assert_eq!(
+            c.obstacles, apartment.obstacles,
+            "{name}: the same obstacles as nav_*"
+        );
         for split in [Split::Train, Split::Val, Split::Test] {
             let what = format!("{name} {split:?}");
             assert_solvable(NavConfig { split, ..c.clone() }, &what, 0..8);
@@ -61,7 +71,10 @@ fn hm3d_presets_are_the_hm3d_family_and_solvable_on_every_split() {
 
 #[test]
 fn both_families_hold_the_density_sweep_on_the_test_split() {
-    for (name, family) in [("nav_dense", Family::Apartment), ("hm3d_dense", Family::Hm3d)] {
+    for (name, family) in [
+        ("nav_dense", Family::Apartment),
+        ("hm3d_dense", Family::Hm3d),
+    ] {
         let mut c = preset(name);
         assert_eq!(c.family, family);
         c.split = Split::Test;

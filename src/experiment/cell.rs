@@ -153,7 +153,9 @@ fn blame_override(
         .find_map(|(arg, key)| (e.origin == format!("--set {arg}")).then_some(key.as_ref()));
     match from.flatten() {
         Some(key) => {
-            let inner = e.key.map_or(e.message.clone(), |k| format!("{k}: {}", e.message));
+            let inner = e
+                .key
+                .map_or(e.message.clone(), |k| format!("{k}: {}", e.message));
             spec.error(key, inner)
         }
         None => e,

@@ -138,8 +138,13 @@ impl Lines<'_> {
             }
             any = true;
             let col = color(*c);
-            let upper = points.iter().map(|(x, s)| (x / x_scale, (s.mean + s.sd).min(1.0)));
-            let lower = points.iter().rev().map(|(x, s)| (x / x_scale, (s.mean - s.sd).max(0.0)));
+            let upper = points
+                .iter()
+                .map(|(x, s)| (x / x_scale, (s.mean + s.sd).min(1.0)));
+            let lower = points
+                .iter()
+                .rev()
+                .map(|(x, s)| (x / x_scale, (s.mean - s.sd).max(0.0)));
             chart
                 .draw_series(std::iter::once(Polygon::new(
                     upper.chain(lower).collect::<Vec<_>>(),
@@ -204,7 +209,13 @@ fn validation(area: &Area, spec: &ExperimentSpec, results: &Collected, family: &
         .methods
         .iter()
         .enumerate()
-        .map(|(i, m)| (m.name.clone(), i, band(&val_curves(results.cells(&m.name, family)))))
+        .map(|(i, m)| {
+            (
+                m.name.clone(),
+                i,
+                band(&val_curves(results.cells(&m.name, family))),
+            )
+        })
         .collect();
     let x_max = max_x(&series);
     let (scale, x_desc, x_decimals) = steps_scale(x_max);
@@ -272,7 +283,8 @@ fn collision_bars(
     // Each method owns SLOT units of an integer axis (plotters' f64 axis takes no key points
     // of our own); its bars share the middle 80 %.
     const SLOT: i32 = 100;
-    let x = (0..SLOT * n as i32).with_key_points((0..n as i32).map(|i| i * SLOT + SLOT / 2).collect());
+    let x =
+        (0..SLOT * n as i32).with_key_points((0..n as i32).map(|i| i * SLOT + SLOT / 2).collect());
     let mut chart = ChartBuilder::on(area)
         .caption(
             format!("Collision rate, {scenario} (mean and 95% CI over seeds)"),

@@ -142,11 +142,7 @@ fn scenario_table(
     scenario: &str,
 ) -> String {
     let headline = scenario == preset_name(&spec.eval.headline);
-    let paper = headline
-        && spec
-            .methods
-            .iter()
-            .any(|m| m.paper.contains_key(family));
+    let paper = headline && spec.methods.iter().any(|m| m.paper.contains_key(family));
     let mut s = format!(
         "### {scenario}{}\n\n",
         if headline { " (headline)" } else { "" }
@@ -228,8 +224,17 @@ fn cells_table(spec: &ExperimentSpec, results: &Collected) -> String {
             let mut commits: Vec<String> = cells
                 .iter()
                 .map(|c| {
-                    let short = c.info.commit.commit.as_deref().map_or("unknown", |h| &h[..h.len().min(10)]);
-                    let dirty = if c.info.commit.dirty == Some(true) { " (dirty)" } else { "" };
+                    let short = c
+                        .info
+                        .commit
+                        .commit
+                        .as_deref()
+                        .map_or("unknown", |h| &h[..h.len().min(10)]);
+                    let dirty = if c.info.commit.dirty == Some(true) {
+                        " (dirty)"
+                    } else {
+                        ""
+                    };
                     format!("`{short}`{dirty}")
                 })
                 .collect();
@@ -238,13 +243,22 @@ fn cells_table(spec: &ExperimentSpec, results: &Collected) -> String {
             let present = if seeds.is_empty() {
                 format!("0/{}", spec.seeds.len())
             } else {
-                format!("{}/{} ({})", seeds.len(), spec.seeds.len(), seeds.join(", "))
+                format!(
+                    "{}/{} ({})",
+                    seeds.len(),
+                    spec.seeds.len(),
+                    seeds.join(", ")
+                )
             };
             s += &row(&[
                 m.name.clone(),
                 family.clone(),
                 present,
-                if commits.is_empty() { "–".into() } else { commits.join(", ") },
+                if commits.is_empty() {
+                    "–".into()
+                } else {
+                    commits.join(", ")
+                },
             ]);
         }
     }

@@ -136,7 +136,12 @@ impl Scores {
         let get = |m: Metric| {
             eval.get(m.key())
                 .and_then(serde_json::Value::as_f64)
-                .ok_or_else(|| bad(path, format!("{}: not a number in this evaluation", m.key())))
+                .ok_or_else(|| {
+                    bad(
+                        path,
+                        format!("{}: not a number in this evaluation", m.key()),
+                    )
+                })
         };
         Ok(Scores {
             sr: get(Metric::Sr)?,

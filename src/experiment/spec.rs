@@ -218,9 +218,11 @@ impl Validate for ExperimentSpec {
             check_sets(&format!("families.{name}.set"), &family.set)?;
         }
         if let Some(r) = &self.reference {
-            check(self.methods.iter().any(|m| &m.name == r), "reference", || {
-                format!("names no method (methods: {})", self.method_names())
-            })?;
+            check(
+                self.methods.iter().any(|m| &m.name == r),
+                "reference",
+                || format!("names no method (methods: {})", self.method_names()),
+            )?;
         }
         self.eval.check().map_err(|e| e.under("eval"))
     }

@@ -101,7 +101,10 @@ pub fn band(curves: &[Vec<(f64, f64)>]) -> Vec<(f64, Summary)> {
             at.entry(x.to_bits()).or_insert((x, Vec::new())).1.push(y);
         }
     }
-    let mut points: Vec<(f64, Summary)> = at.into_values().map(|(x, ys)| (x, summarize(&ys))).collect();
+    let mut points: Vec<(f64, Summary)> = at
+        .into_values()
+        .map(|(x, ys)| (x, summarize(&ys)))
+        .collect();
     points.sort_by(|a, b| a.0.total_cmp(&b.0));
     points
 }
