@@ -1,7 +1,8 @@
 //! The hm3d env presets (`configs/envs/hm3d_*.yaml`) are solvable: on every split, each
 //! sampled episode's goal is reachable from its start within the geodesic range (as
-//! `envs/tests/nav_env.rs` checks the apartment family with the default config), and both
-//! families' scenes hold the experiments' density sweep (up to 16 pedestrians).
+//! `envs/tests/nav_env.rs` checks the apartment family with the default config), the
+//! navigation curriculum's stages are solvable in the hm3d family, and both families' scenes
+//! hold the experiments' density sweep (up to 16 pedestrians).
 
 mod common;
 
@@ -80,5 +81,23 @@ fn both_families_hold_the_density_sweep_on_the_test_split() {
         c.split = Split::Test;
         c.obstacles.count = Some(16);
         assert_solvable(c, &format!("{name} with 16 pedestrians"), 0..6);
+    }
+}
+
+#[test]
+fn the_navigation_curriculum_is_solvable_in_the_hm3d_family() {
+    // What an experiment's `hm3d` family trains on: each stage of hwm_nav.yaml's curriculum
+    // (static, mild, dense) merged onto its env with `env.nav.family=hm3d`.
+    let path = common::workspace().join("configs/hwm_nav.yaml");
+    let exp = load::<Experiment>(&path, &["env.nav.family=hm3d".into()])
+        .unwrap()
+        .config;
+    assert_eq!(exp.curriculum.stages.len(), 3);
+    for i in 0..exp.curriculum.stages.len() {
+        let env = hwmrl::curriculum::stage_env(&exp.env, &exp.curriculum, i).unwrap();
+        let nav = env.nav().unwrap().clone();
+        assert_eq!(nav.family, Family::Hm3d);
+        let what = format!("stage {}", exp.curriculum.stages[i].name);
+        assert_solvable(nav, &what, 0..8);
     }
 }

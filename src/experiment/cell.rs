@@ -205,3 +205,19 @@ fn nav_family_name(env: &EnvConfig) -> String {
         .map(|n| crate::config::to_yaml(&n.family).trim_end().to_string())
         .unwrap_or_default()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn override_values_survive_the_trip_through_a_set_argument() {
+        let text = "[750, [128, 128], {a: 1, b: [x]}, '0.5', 'yes', true, null, 'a: b', 2.5e-4]";
+        let values: Vec<serde_yaml::Value> = serde_yaml::from_str(text).unwrap();
+        for v in values {
+            let arg = yaml_value(&v);
+            let back: serde_yaml::Value = serde_yaml::from_str(&arg).unwrap();
+            assert_eq!(back, v, "{arg}");
+        }
+    }
+}

@@ -118,7 +118,7 @@ impl Lines<'_> {
             .margin_right(28)
             .x_label_area_size(48)
             .y_label_area_size(60)
-            .build_cartesian_2d(0.0..self.x_max.max(1.0) / x_scale, 0.0..1.0)
+            .build_cartesian_2d(0.0..(self.x_max / x_scale).max(1.0), 0.0..1.0)
             .map_err(err)?;
         let x_label = |v: &f64| format!("{v:.*}", self.x_decimals);
         chart
