@@ -34,6 +34,9 @@ methods:
       hm3d: {sr: {mean: 0.589, sd: 0.038}, spl: {mean: 0.412, sd: 0.031}, cr: {mean: 0.334, sd: 0.041}}
 reference: hwm
 seeds: [0, 1, 2, 3, 4]
+# Validation SR during training (Fig. 2): 100 greedy validation-split episodes of the dense
+# preset (the headline) and of the current curriculum stage every 150k env steps.
+set: {validation.every_steps: 150000, validation.episodes: 100}
 families:
   apartment: {}
   hm3d: {}
