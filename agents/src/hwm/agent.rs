@@ -8,13 +8,13 @@ use hwmrl_envs::{Actions, Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
 use super::config::HwmConfig;
 use super::consistency::consistency_loss;
 use super::directions::{self, NUM_DIRECTIONS};
-use super::global_model::{downsample, GlobalModel};
+use super::global_model::{semantic_classes, semantic_loss, GlobalModel};
 use super::graph::{node_feature_len, Sighting, TopoGraph, GOAL_NODE};
-use super::labels::rollout_labels;
+use super::labels::{label_fields, rollout_label_batches, LabelSources};
 pub use super::layout::HwmError;
 use super::layout::Layout;
 use super::local_model::{LocalModel, LocalPrediction};
-use super::losses::{accuracy_auc, base_rate_bce, bce_with_logits, masked_mean};
+use super::losses::{latent_loss, reach_loss, risk_loss};
 use super::memory::{EnvState, HwmMemory};
 use super::policy::{needs_decision, HighHead, LowHead, DIST_SCALE};
 use super::safety::{aggregate, at_directions, AdaptiveWeights};
@@ -684,17 +684,10 @@ impl Agent for HwmAgent {
     }
 
     fn label_space(&self) -> ObsSpace {
-        let f = |name: &str, len: usize| FieldSpec::new(name, &[len], DType::F32);
         if !self.cfg.local_model {
             return ObsSpace::default();
         }
-        let k = self.cfg.horizon;
-        ObsSpace::new(vec![
-            f("risk", 1),
-            f("risk_mask", 1),
-            f("latent_target", k * self.dz()),
-            f("latent_mask", k),
-        ])
+        ObsSpace::new(label_fields(self.cfg.horizon, self.dz()))
     }
 
     fn new_memory(&self, num_envs: usize) -> HwmMemory {
@@ -720,37 +713,20 @@ impl Agent for HwmAgent {
 
     fn build_labels(&self, r: &RolloutView) -> Vec<ObsBatch> {
         let space = self.label_space();
-        let mut out: Vec<ObsBatch> = (0..r.steps)
-            .map(|_| ObsBatch::zeros(&space, r.envs))
-            .collect();
         if !self.cfg.local_model {
-            return out;
+            return (0..r.steps)
+                .map(|_| ObsBatch::zeros(&space, r.envs))
+                .collect();
         }
-        let tau = self.cfg.tau_d;
-        let danger: Vec<Vec<bool>> = r
-            .info
-            .iter()
-            .map(|b| {
-                let (c, d) = (
-                    f32s(b, self.layout.contact_moving),
-                    f32s(b, self.layout.d_obs),
-                );
-                c.iter()
-                    .zip(&d)
-                    .map(|(&c, &d)| c > 0.5 || d < tau)
-                    .collect()
-            })
-            .collect();
-        let zi = self.extra("z");
-        let zs: Vec<Vec<f32>> = r.extras.iter().map(|b| f32s(b, zi)).collect();
-        let labels = rollout_labels(r.episode_start, &danger, &zs, self.dz(), self.cfg.horizon);
-        for (b, l) in out.iter_mut().zip(labels) {
-            b.fields[self.label("risk")] = Buffer::F32(l.risk);
-            b.fields[self.label("risk_mask")] = Buffer::F32(l.risk_mask);
-            b.fields[self.label("latent_target")] = Buffer::F32(l.latent_target);
-            b.fields[self.label("latent_mask")] = Buffer::F32(l.latent_mask);
-        }
-        out
+        let sources = LabelSources {
+            contact_moving: self.layout.contact_moving,
+            d_obs: self.layout.d_obs,
+            tau_d: self.cfg.tau_d,
+            z: self.extra("z"),
+            d: self.dz(),
+            horizon: self.cfg.horizon,
+        };
+        rollout_label_batches(r, &sources, &space)
     }
 
     fn evaluate(&self, batch: &TrainBatch) -> Evaluation {
@@ -777,20 +753,17 @@ impl Agent for HwmAgent {
         let mut heads = Vec::new();
 
         if let (Some(global), Some(_)) = (&self.global, &self.high) {
-            let (c, grid) = (self.cfg.num_categories, self.cfg.sem_grid);
             // The env's `semantic` info of the step supervises the step's observation.
-            let sem = batch.info.fields[self.layout.semantic].to_f32();
-            let (hh, ww) = (fields.height, fields.width);
-            let classes: Vec<usize> = sem
-                .chunks(hh * ww)
-                .flat_map(|m| {
-                    let m: Vec<u8> = m.iter().map(|&v| v as u8).collect();
-                    downsample(&m, hh, ww, grid, c)
-                })
-                .collect();
+            let classes = semantic_classes(
+                &f32s(&batch.info, self.layout.semantic),
+                fields.height,
+                fields.width,
+                self.cfg.sem_grid,
+                self.cfg.num_categories,
+            );
             aux.push((
                 "sem",
-                global.semantic_loss(global.semantic_logits(visual), &classes),
+                semantic_loss(global.semantic_logits(visual), &classes),
             ));
         }
         let local = self.local.as_ref().map(|lm| {
@@ -805,15 +778,10 @@ impl Agent for HwmAgent {
         // The reach labels on the host, for the metrics and L_cons.
         let reach = f32s(&batch.info, self.layout.reach);
         if let Some(p) = &local {
-            let target = field_tensor(&batch.info, self.layout.reach, 1.0, &device);
-            let q = to_vec(sigmoid(p.feasibility.clone().detach()));
             aux.push((
                 "reach",
-                bce_with_logits(p.feasibility.clone(), target).mean(),
+                reach_loss(p.feasibility.clone(), &reach, &mut metrics),
             ));
-            let all = vec![1.0; reach.len()];
-            metrics.push(("reach_auc", accuracy_auc(&q, &reach, &all).1));
-            metrics.push(("reach_base_loss", base_rate_bce(&reach)));
             let idx = int_tensor(&sub_dir, &device).unsqueeze_dim::<2>(1);
             let risk_logit = p.risk.clone().gather(1, idx).squeeze_dim::<1>(1);
             let lab = |name: &str, cols: usize| {
@@ -823,23 +791,13 @@ impl Agent for HwmAgent {
                 lab("risk", 1).squeeze_dim::<1>(1),
                 lab("risk_mask", 1).squeeze_dim::<1>(1),
             );
-            let (pv, yv, mv) = (
-                to_vec(sigmoid(risk_logit.clone().detach())),
-                to_vec(y.clone()),
-                to_vec(m.clone()),
-            );
-            aux.push(("risk", masked_mean(bce_with_logits(risk_logit, y), m)));
-            let (acc, auc) = accuracy_auc(&pv, &yv, &mv);
-            metrics.push(("risk_acc", acc));
-            metrics.push(("risk_auc", auc));
+            aux.push(("risk", risk_loss(risk_logit, y, m, &mut metrics)));
             let k = self.cfg.horizon;
-            let pred = p.latents.clone().reshape([rows, k, dz]);
-            let target = lab("latent_target", k * dz).reshape([rows, k, dz]);
-            let se = (pred - target)
-                .powi_scalar(2)
-                .mean_dim(2)
-                .squeeze_dim::<2>(2);
-            aux.push(("latent", masked_mean(se, lab("latent_mask", k))));
+            let target = lab("latent_target", k * dz);
+            aux.push((
+                "latent",
+                latent_loss(p.latents.clone(), target, lab("latent_mask", k)),
+            ));
         }
         if self.global.is_some() {
             heads.push(self.high_eval(batch, h.clone(), local.as_ref()));

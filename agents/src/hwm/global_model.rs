@@ -46,14 +46,6 @@ impl GlobalModel {
             .reshape([rows, self.cells, self.categories])
     }
 
-    /// L_sem: cross-entropy against per-cell class ids (`rows * cells`).
-    pub fn semantic_loss(&self, logits: Tensor<3>, classes: &[usize]) -> Tensor<1> {
-        let [rows, cells, c] = logits.dims();
-        let log_p = log_softmax(logits.reshape([rows * cells, c]), 1);
-        let idx = int_tensor(classes, &log_p.device()).unsqueeze_dim::<2>(1);
-        log_p.gather(1, idx).mean().neg()
-    }
-
     /// Mean class probabilities over the cells `[rows, categories]` (a node's semantic
     /// confidence).
     pub fn confidence(&self, logits: Tensor<3>) -> Tensor<2> {
@@ -63,6 +55,33 @@ impl GlobalModel {
     pub fn embed(&self, nodes: Tensor<3>, adjacency: Tensor<3>) -> Tensor<3> {
         self.gat.forward(nodes, adjacency)
     }
+}
+
+/// L_sem: cross-entropy of semantic logits `[rows, cells, categories]` against per-cell class ids
+/// (`rows * cells`, from [`semantic_classes`]).
+pub fn semantic_loss(logits: Tensor<3>, classes: &[usize]) -> Tensor<1> {
+    let [rows, cells, c] = logits.dims();
+    let log_p = log_softmax(logits.reshape([rows * cells, c]), 1);
+    let idx = int_tensor(classes, &log_p.device()).unsqueeze_dim::<2>(1);
+    log_p.gather(1, idx).mean().neg()
+}
+
+/// The targets of L_sem: the env's `semantic` info rows (`h`×`w` class ids each, as f32),
+/// [`downsample`]d to `grid`×`grid` cells.
+pub fn semantic_classes(
+    semantic: &[f32],
+    h: usize,
+    w: usize,
+    grid: usize,
+    categories: usize,
+) -> Vec<usize> {
+    semantic
+        .chunks(h * w)
+        .flat_map(|m| {
+            let m: Vec<u8> = m.iter().map(|&v| v as u8).collect();
+            downsample(&m, h, w, grid, categories)
+        })
+        .collect()
 }
 
 /// The class at the centre of each cell of a `grid`×`grid` partition of an `h`×`w` map (ids

@@ -4,6 +4,10 @@
 //! step `t` are the outcomes of steps t … t+K−1; a step `j > t` that begins an episode ends the
 //! window (nothing after it belongs to this episode).
 
+use hwmrl_envs::{Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
+
+use crate::agent::RolloutView;
+
 /// Eq. 4: y_t = 1 if a danger (contact with a moving obstacle, or d_obs < τ_d) occurs within
 /// the next `horizon` steps of the episode. `None` (unlabelled) when the window runs past the
 /// rollout's end before either a danger or the episode's end is seen.
@@ -81,6 +85,64 @@ pub fn rollout_labels(
         }
     }
     out
+}
+
+/// The label fields [`rollout_label_batches`] fills, for latents of width `d`.
+pub fn label_fields(horizon: usize, d: usize) -> Vec<FieldSpec> {
+    let f = |name: &str, len: usize| FieldSpec::new(name, &[len], DType::F32);
+    vec![
+        f("risk", 1),
+        f("risk_mask", 1),
+        f("latent_target", horizon * d),
+        f("latent_mask", horizon),
+    ]
+}
+
+/// What the risk and latent labels are built from: the info fields of eq. 4's danger, its
+/// distance τ_d, the extras field holding each step's latent z_t (width `d`), and K.
+pub struct LabelSources {
+    pub contact_moving: usize,
+    pub d_obs: usize,
+    pub tau_d: f32,
+    pub z: usize,
+    pub d: usize,
+    pub horizon: usize,
+}
+
+/// [`rollout_labels`] of a rollout, one batch of `space` (which holds [`label_fields`]) per step.
+pub fn rollout_label_batches(
+    r: &RolloutView,
+    src: &LabelSources,
+    space: &ObsSpace,
+) -> Vec<ObsBatch> {
+    let danger: Vec<Vec<bool>> = r
+        .info
+        .iter()
+        .map(|b| {
+            let (c, d) = (
+                b.fields[src.contact_moving].to_f32(),
+                b.fields[src.d_obs].to_f32(),
+            );
+            c.iter()
+                .zip(&d)
+                .map(|(&c, &d)| c > 0.5 || d < src.tau_d)
+                .collect()
+        })
+        .collect();
+    let zs: Vec<Vec<f32>> = r.extras.iter().map(|b| b.fields[src.z].to_f32()).collect();
+    let labels = rollout_labels(r.episode_start, &danger, &zs, src.d, src.horizon);
+    let index = |name| space.index_of(name).expect("a label field");
+    labels
+        .into_iter()
+        .map(|l| {
+            let mut b = ObsBatch::zeros(space, r.envs);
+            b.fields[index("risk")] = Buffer::F32(l.risk);
+            b.fields[index("risk_mask")] = Buffer::F32(l.risk_mask);
+            b.fields[index("latent_target")] = Buffer::F32(l.latent_target);
+            b.fields[index("latent_mask")] = Buffer::F32(l.latent_mask);
+            b
+        })
+        .collect()
 }
 
 #[cfg(test)]

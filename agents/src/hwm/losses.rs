@@ -1,7 +1,60 @@
-//! Masked losses and metrics of the auxiliary heads.
+//! Masked losses and metrics of the auxiliary heads, and the world-model losses `reach`, `risk`
+//! and `latent` that `hwm` and `single_wm` share.
 
 use burn::prelude::*;
 use burn::tensor::activation::log_sigmoid;
+
+use crate::activation::sigmoid;
+use crate::tensor::to_vec;
+
+/// Named metrics of the auxiliary heads, as `Evaluation::aux_metrics` holds them.
+pub type Metrics = Vec<(&'static str, f64)>;
+
+/// L_reach: the BCE of feasibility logits `[rows, 8]` against the env's `reach` label (row-major,
+/// as the info batch holds it); adds `reach_auc` and `reach_base_loss` to `metrics`.
+pub fn reach_loss(logits: Tensor<2>, reach: &[f32], metrics: &mut Metrics) -> Tensor<1> {
+    let q = to_vec(sigmoid(logits.clone().detach()));
+    let all = vec![1.0; reach.len()];
+    metrics.push(("reach_auc", accuracy_auc(&q, reach, &all).1));
+    metrics.push(("reach_base_loss", base_rate_bce(reach)));
+    let target = Tensor::from_data(
+        TensorData::new(reach.to_vec(), logits.dims()),
+        &logits.device(),
+    );
+    bce_with_logits(logits, target).mean()
+}
+
+/// L_risk: the BCE of risk logits `[rows]` against eq. 4's label `y`, over the rows that have
+/// one (`mask`); adds `risk_acc` and `risk_auc` to `metrics`.
+pub fn risk_loss(
+    logit: Tensor<1>,
+    y: Tensor<1>,
+    mask: Tensor<1>,
+    metrics: &mut Metrics,
+) -> Tensor<1> {
+    let (p, yv, m) = (
+        to_vec(sigmoid(logit.clone().detach())),
+        to_vec(y.clone()),
+        to_vec(mask.clone()),
+    );
+    let (acc, auc) = accuracy_auc(&p, &yv, &m);
+    metrics.push(("risk_acc", acc));
+    metrics.push(("risk_auc", auc));
+    masked_mean(bce_with_logits(logit, y), mask)
+}
+
+/// L_latent: the squared error of the predicted latents ĥ_{t+1:t+K} `[rows, K·d]` against the
+/// stored ones `[rows, K·d]`, averaged over d and over the steps that have a target (`mask`
+/// `[rows, K]`).
+pub fn latent_loss(pred: Tensor<2>, target: Tensor<2>, mask: Tensor<2>) -> Tensor<1> {
+    let [rows, k] = mask.dims();
+    let d = pred.dims()[1] / k;
+    let se = (pred.reshape([rows, k, d]) - target.reshape([rows, k, d]))
+        .powi_scalar(2)
+        .mean_dim(2)
+        .squeeze_dim::<2>(2);
+    masked_mean(se, mask)
+}
 
 /// Σ(loss · mask) / max(Σ mask, 1): a mean over the rows that have a label, `[1]`.
 pub fn masked_mean<const D: usize>(loss: Tensor<D>, mask: Tensor<D>) -> Tensor<1> {
