@@ -41,7 +41,7 @@ pub fn check(exp: &Experiment) -> Result<(), Invalid> {
     let params = exp
         .agent
         .build(&base, &Device::flex(), None, CountParams)
-        .map_err(|e| Invalid::new("agent.name", e.to_string()))?;
+        .map_err(|e| Invalid::new(e.key(), e.to_string()))?;
     if params > MAX_PARAMS {
         return Err(Invalid::new(
             "agent",

@@ -1,6 +1,8 @@
-//! The visual-spatial encoder (eq. 3) shared by `ppo_e2e` and `hwm`: RGB-D as four channels →
-//! CNN backbone → 2-layer MLP, concatenated with an embedding of pose, previous action and goal,
-//! → GRU. The GRU state `h_t` is the latent `z_t` the world models consume.
+//! The visual-spatial encoder (eq. 3) shared by the navigation agents: RGB-D as four channels →
+//! CNN backbone → 2-layer MLP, concatenated with an embedding of pose, previous action, goal and
+//! the proximity alert c_t, and with the obstacle tracks' set encoding e_t ([`crate::tracks`]),
+//! → GRU. The GRU state `h_t` is the latent `z_t` the world models consume. With `alert: false`
+//! and `tracks.enabled: false` it is the encoder of eq. 3 alone, parameter for parameter.
 
 use burn::module::Param;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
@@ -15,6 +17,7 @@ use crate::gru::GruCell;
 use crate::init::{linear, HIDDEN_GAIN};
 use crate::mlp::MAX_WIDTH;
 use crate::tensor::field_tensor;
+use crate::tracks::{TrackEncoder, TracksConfig, TRACK_LEN};
 use hwmrl_envs::check::{within, Invalid};
 
 /// Which CNN turns the RGB-D image into features.
@@ -39,6 +42,10 @@ pub struct EncoderConfig {
     pub embed: usize,
     /// GRU state size (the latent `z_t`).
     pub hidden: usize,
+    /// Embed the proximity alert c_t with pose, previous action and goal.
+    pub alert: bool,
+    /// The obstacle tracks' set encoder (e_t).
+    pub tracks: TracksConfig,
 }
 
 impl Default for EncoderConfig {
@@ -48,6 +55,8 @@ impl Default for EncoderConfig {
             mlp: 256,
             embed: 32,
             hidden: 256,
+            alert: true,
+            tracks: TracksConfig::default(),
         }
     }
 }
@@ -57,7 +66,8 @@ impl EncoderConfig {
     pub fn validate(&self) -> Result<(), Invalid> {
         within("mlp", self.mlp, 1, MAX_WIDTH)?;
         within("embed", self.embed, 1, MAX_WIDTH)?;
-        within("hidden", self.hidden, 1, MAX_WIDTH)
+        within("hidden", self.hidden, 1, MAX_WIDTH)?;
+        self.tracks.validate().map_err(|e| e.under("tracks"))
     }
 }
 
@@ -68,6 +78,24 @@ pub enum EncoderError {
     Missing(&'static str),
     #[error("observation field `{0}` has shape {1:?}, expected {2}")]
     Shape(&'static str, Vec<usize>, &'static str),
+    /// A field only an optional input reads: `key` (relative to the encoder section) names the
+    /// switch.
+    #[error("observation field `{field}` is missing: switch it on in `env.nav.observations` or set `{key}: false`")]
+    Optional {
+        field: &'static str,
+        key: &'static str,
+    },
+}
+
+impl EncoderError {
+    /// The encoder key to blame, relative to the encoder section (`None`: the env's spaces).
+    pub fn key(&self) -> Option<&'static str> {
+        match self {
+            EncoderError::Optional { key, .. } => Some(key),
+            EncoderError::Shape("obstacles", ..) => Some("tracks.enabled"),
+            _ => None,
+        }
+    }
 }
 
 /// Indices of the fields the encoder reads, looked up by name.
@@ -78,12 +106,16 @@ pub struct ObsFields {
     pub pose: usize,
     pub prev_action: usize,
     pub goal: usize,
+    /// c_t, when the encoder reads it.
+    pub alert: Option<usize>,
+    /// The tracks and their number of slots, when the encoder reads them.
+    pub tracks: Option<(usize, usize)>,
     pub height: usize,
     pub width: usize,
 }
 
 impl ObsFields {
-    pub fn find(space: &ObsSpace) -> Result<Self, EncoderError> {
+    pub fn find(cfg: &EncoderConfig, space: &ObsSpace) -> Result<Self, EncoderError> {
         let idx = |n: &'static str| space.index_of(n).ok_or(EncoderError::Missing(n));
         let rgb = idx("rgb")?;
         let shape = space.fields[rgb].shape.clone();
@@ -95,15 +127,42 @@ impl ObsFields {
             let s = space.fields[depth].shape.clone();
             return Err(EncoderError::Shape("depth", s, "[1, H, W] like rgb"));
         }
+        let optional = |on: bool, field: &'static str, key: &'static str| match on {
+            false => Ok(None),
+            true => space
+                .index_of(field)
+                .map(Some)
+                .ok_or(EncoderError::Optional { field, key }),
+        };
+        let alert = optional(cfg.alert, "alert", "alert")?;
+        let tracks = match optional(cfg.tracks.enabled, "obstacles", "tracks.enabled")? {
+            Some(i) => match space.fields[i].shape[..] {
+                [k, TRACK_LEN] if k > 0 => Some((i, k)),
+                _ => {
+                    let s = space.fields[i].shape.clone();
+                    return Err(EncoderError::Shape("obstacles", s, "[k, 5] with k >= 1"));
+                }
+            },
+            None => None,
+        };
         Ok(Self {
             rgb,
             depth,
             pose: idx("pose")?,
             prev_action: idx("prev_action")?,
             goal: idx("goal")?,
+            alert,
+            tracks,
             height: shape[1],
             width: shape[2],
         })
+    }
+
+    /// The fields the state embedding reads: pose, previous action, goal (and c_t).
+    fn embedded(&self) -> Vec<usize> {
+        let mut fields = vec![self.pose, self.prev_action, self.goal];
+        fields.extend(self.alert);
+        fields
     }
 }
 
@@ -215,24 +274,30 @@ pub struct Encoder {
     mlp2: Linear,
     embed: Linear,
     pub cell: GruCell,
+    /// After the other parts, so that without it the seeded draws are those of eq. 3 alone.
+    pub tracks: Option<TrackEncoder>,
     #[module(skip)]
     fields: ObsFields,
 }
 
 impl Encoder {
     pub fn new(cfg: &EncoderConfig, obs: &ObsSpace, device: &Device) -> Result<Self, EncoderError> {
-        let fields = ObsFields::find(obs)?;
+        let fields = ObsFields::find(cfg, obs)?;
         let (cnn, flat) = Cnn::new(cfg.backbone, fields.height, fields.width, device);
-        let d_embed = [fields.pose, fields.prev_action, fields.goal]
-            .iter()
-            .map(|&i| obs.fields[i].len())
-            .sum();
+        let d_embed = fields.embedded().iter().map(|&i| obs.fields[i].len()).sum();
+        let d_tracks = match fields.tracks {
+            Some(_) => cfg.tracks.hidden,
+            None => 0,
+        };
         Ok(Self {
             cnn,
             mlp1: linear(flat, cfg.mlp, HIDDEN_GAIN, device),
             mlp2: linear(cfg.mlp, cfg.mlp, HIDDEN_GAIN, device),
             embed: linear(d_embed, cfg.embed, HIDDEN_GAIN, device),
-            cell: GruCell::new(cfg.mlp + cfg.embed, cfg.hidden, device),
+            cell: GruCell::new(cfg.mlp + cfg.embed + d_tracks, cfg.hidden, device),
+            tracks: fields
+                .tracks
+                .map(|(_, k)| TrackEncoder::new(k, cfg.tracks.hidden, device)),
             fields,
         })
     }
@@ -255,16 +320,24 @@ impl Encoder {
         relu(self.mlp2.forward(relu(self.mlp1.forward(x))))
     }
 
-    /// The GRU input `x_t` given the visual features.
+    /// e_t `[rows, tracks.hidden]`, when the encoder reads the tracks.
+    pub fn track_state(&self, obs: &ObsBatch, device: &Device) -> Option<Tensor<2>> {
+        let (enc, (i, _)) = (self.tracks.as_ref()?, self.fields.tracks?);
+        Some(enc.forward(field_tensor(obs, i, 1.0, device)))
+    }
+
+    /// The GRU input `x_t` given the visual features: [visual, embed(pose, a, g, c), e_t].
     pub fn step_input(&self, visual: Tensor<2>, obs: &ObsBatch, device: &Device) -> Tensor<2> {
-        let f = &self.fields;
         let state = Tensor::cat(
-            [f.pose, f.prev_action, f.goal]
+            self.fields
+                .embedded()
                 .iter()
                 .map(|&i| field_tensor(obs, i, 1.0, device))
                 .collect(),
             1,
         );
-        Tensor::cat(vec![visual, tanh(self.embed.forward(state))], 1)
+        let mut parts = vec![visual, tanh(self.embed.forward(state))];
+        parts.extend(self.track_state(obs, device));
+        Tensor::cat(parts, 1)
     }
 }

@@ -17,6 +17,7 @@ pub mod ppo_e2e;
 pub mod registry;
 pub mod spaces;
 pub mod tensor;
+pub mod tracks;
 
 pub use agent::{
     Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,

@@ -55,6 +55,22 @@ pub enum BuildError {
     PpoE2e(#[source] EncoderError),
 }
 
+impl BuildError {
+    /// The config key to blame: the agent's own key when one of its optional inputs is missing
+    /// from the env, otherwise `agent.name` (the agent does not fit the env).
+    pub fn key(&self) -> String {
+        let encoder = match self {
+            BuildError::Hwm(HwmError::Encoder(e))
+            | BuildError::PpoE2e(e) => e.key(),
+            _ => None,
+        };
+        match encoder {
+            Some(key) => format!("agent.encoder.{key}"),
+            None => "agent.name".into(),
+        }
+    }
+}
+
 /// Something to do with a freshly built agent, whatever its type (the trainer, evaluation …).
 pub trait WithAgent {
     type Output;
