@@ -255,6 +255,27 @@ const CASES: &[Case] = &[
         expect: "exp.yaml:3: agent.encoder.backbone: unknown variant `resnet50`",
     },
     Case {
+        name: "single_wm with a key of hwm's",
+        files: &[("exp.yaml", "agent:\n  name: single_wm\n  max_nodes: 12\n")],
+        args: &[],
+        expect: "exp.yaml:3: agent.max_nodes: unknown key",
+    },
+    Case {
+        name: "single_wm with no horizon",
+        files: &[("exp.yaml", "agent:\n  name: single_wm\n  horizon: 0\n")],
+        args: &[],
+        expect: "exp.yaml:3: agent.horizon: must be in 1..=64, got 0",
+    },
+    Case {
+        name: "obstacle tracks read from an env that has none",
+        files: &[(
+            "exp.yaml",
+            "env: {id: nav, num_envs: 1, nav: {resolution: 16, observations: {obstacles: false}}}\nagent:\n  name: ppo_e2e\n  encoder:\n    tracks: {hidden: 16}\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:5: agent.encoder.tracks.enabled: agent `ppo_e2e` does not fit this env: observation field `obstacles` is missing",
+    },
+    Case {
         name: "agent that does not fit the env",
         files: &[("exp.yaml", "env: {id: CartPole-v1}\nagent:\n  name: hwm\n")],
         args: &[],

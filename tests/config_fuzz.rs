@@ -93,6 +93,7 @@ fn value() -> impl Strategy<Value = Value> {
         "mlp",
         "gru",
         "ppo_e2e",
+        "single_wm",
         "apartment",
         "hm3d",
         "train",

@@ -15,6 +15,7 @@ pub mod init;
 pub mod mlp;
 pub mod ppo_e2e;
 pub mod registry;
+pub mod single_wm;
 pub mod spaces;
 pub mod tensor;
 pub mod tracks;

@@ -29,9 +29,9 @@ impl PpoE2eConfig {
 
 #[derive(Module, Debug)]
 pub struct PpoE2eAgent {
-    encoder: Encoder,
-    policy: Linear,
-    value: Linear,
+    pub encoder: Encoder,
+    pub policy: Linear,
+    pub value: Linear,
     #[module(skip)]
     num_actions: usize,
 }
@@ -55,7 +55,19 @@ impl PpoE2eAgent {
         self.encoder.cell.forward(x, h)
     }
 
-    fn heads_of(&self, h: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
+    /// The GRU states of a minibatch of sequences, with gradients: `[rows, hidden]`.
+    pub fn states(&self, batch: &TrainBatch) -> Tensor<2> {
+        let device = device_of(self);
+        let h0 = field_tensor(&batch.extras, 0, 1.0, &device).narrow(0, 0, batch.batch);
+        let v = self.encoder.visual(&batch.obs, &device);
+        let x = self.encoder.step_input(v, &batch.obs, &device);
+        self.encoder
+            .cell
+            .sequence(x, h0, &batch.episode_start, batch.seq_len, batch.batch)
+    }
+
+    /// Policy logits and value of states `h`.
+    pub fn heads_of(&self, h: Tensor<2>) -> (Tensor<2>, Tensor<1>) {
         (
             self.policy.forward(h.clone()),
             self.value.forward(h).squeeze_dim::<1>(1),
@@ -105,15 +117,7 @@ impl Agent for PpoE2eAgent {
     }
 
     fn evaluate(&self, batch: &TrainBatch) -> Evaluation {
-        let device = device_of(self);
-        let h0 = field_tensor(&batch.extras, 0, 1.0, &device).narrow(0, 0, batch.batch);
-        let v = self.encoder.visual(&batch.obs, &device);
-        let x = self.encoder.step_input(v, &batch.obs, &device);
-        let h = self
-            .encoder
-            .cell
-            .sequence(x, h0, &batch.episode_start, batch.seq_len, batch.batch);
-        let (logits, value) = self.heads_of(h);
+        let (logits, value) = self.heads_of(self.states(batch));
         let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[0]);
         Evaluation::single_head(log_prob, entropy, value)
     }

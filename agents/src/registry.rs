@@ -11,6 +11,7 @@ use crate::hwm::{HwmAgent, HwmConfig, HwmError};
 use crate::init::seeded;
 use crate::mlp::{MlpAgent, MlpConfig};
 use crate::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
+use crate::single_wm::{SingleWmAgent, SingleWmConfig, SingleWmError};
 use crate::spaces::Spaces;
 
 /// The `agent:` section of a config: `name` picks the agent, the other keys configure it.
@@ -21,10 +22,11 @@ pub enum AgentConfig {
     Gru(GruConfig),
     Hwm(HwmConfig),
     PpoE2e(PpoE2eConfig),
+    SingleWm(SingleWmConfig),
 }
 
 /// The names `agent.name` takes, in `AgentConfig`'s order.
-const NAMES: &[&str] = &["mlp", "gru", "hwm", "ppo_e2e"];
+const NAMES: &[&str] = &["mlp", "gru", "hwm", "ppo_e2e", "single_wm"];
 
 impl<'de> Deserialize<'de> for AgentConfig {
     fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
@@ -33,6 +35,7 @@ impl<'de> Deserialize<'de> for AgentConfig {
             "mlp" => tagged::variant(rest).map(AgentConfig::Mlp),
             "gru" => tagged::variant(rest).map(AgentConfig::Gru),
             "hwm" => tagged::variant(rest).map(AgentConfig::Hwm),
+            "single_wm" => tagged::variant(rest).map(AgentConfig::SingleWm),
             _ => tagged::variant(rest).map(AgentConfig::PpoE2e),
         }
     }
@@ -53,6 +56,8 @@ pub enum BuildError {
     Hwm(#[source] HwmError),
     #[error("agent `ppo_e2e` does not fit this env: {0}")]
     PpoE2e(#[source] EncoderError),
+    #[error("agent `single_wm` does not fit this env: {0}")]
+    SingleWm(#[source] SingleWmError),
 }
 
 impl BuildError {
@@ -61,7 +66,8 @@ impl BuildError {
     pub fn key(&self) -> String {
         let encoder = match self {
             BuildError::Hwm(HwmError::Encoder(e))
-            | BuildError::PpoE2e(e) => e.key(),
+            | BuildError::PpoE2e(e)
+            | BuildError::SingleWm(SingleWmError::Encoder(e)) => e.key(),
             _ => None,
         };
         match encoder {
@@ -84,6 +90,7 @@ impl AgentConfig {
             AgentConfig::Gru(_) => "gru",
             AgentConfig::Hwm(_) => "hwm",
             AgentConfig::PpoE2e(_) => "ppo_e2e",
+            AgentConfig::SingleWm(_) => "single_wm",
         }
     }
 
@@ -92,6 +99,7 @@ impl AgentConfig {
         match self {
             AgentConfig::Mlp(_) | AgentConfig::Gru(_) | AgentConfig::PpoE2e(_) => Vec::new(),
             AgentConfig::Hwm(c) => c.aux_loss_names(),
+            AgentConfig::SingleWm(c) => c.aux_loss_names(),
         }
     }
 
@@ -102,6 +110,7 @@ impl AgentConfig {
             AgentConfig::Gru(c) => c.validate(),
             AgentConfig::Hwm(c) => c.validate(),
             AgentConfig::PpoE2e(c) => c.validate(),
+            AgentConfig::SingleWm(c) => c.validate(),
         }
     }
 
@@ -130,6 +139,9 @@ impl AgentConfig {
             })?),
             AgentConfig::PpoE2e(c) => f.run(init(device, seed, || {
                 PpoE2eAgent::new(c, spaces, device).map_err(BuildError::PpoE2e)
+            })?),
+            AgentConfig::SingleWm(c) => f.run(init(device, seed, || {
+                SingleWmAgent::new(c, spaces, device).map_err(BuildError::SingleWm)
             })?),
         })
     }

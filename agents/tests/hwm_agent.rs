@@ -1,18 +1,21 @@
 //! HWM and the end-to-end PPO baseline on a tiny synthetic navigation rollout.
 
-use burn::module::{Module, ModuleVisitor, Param};
+use burn::module::Module;
 use burn::optim::GradientsParams;
 use burn::prelude::*;
 use hwmrl_agents::hwm::{read_jsonl, write_jsonl, HwmAgent, HwmConfig};
 use hwmrl_agents::init::seeded;
 use hwmrl_agents::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use hwmrl_agents::tensor::to_vec;
-use hwmrl_agents::{ActMode, Agent, AgentConfig, Evaluation, Memory, Spaces};
+use hwmrl_agents::{ActMode, Agent, AgentConfig, Memory, Spaces};
 use hwmrl_envs::Buffer;
 use rand::SeedableRng;
 
+#[path = "support/grads.rs"]
+mod grads;
 #[path = "support/synthetic.rs"]
 mod synthetic;
+use grads::{loss, moved};
 use synthetic::{rollout, train_batch};
 
 const SIDE: usize = 32;
@@ -41,35 +44,6 @@ fn agent(cfg: &HwmConfig, device: &Device) -> (HwmAgent, Spaces) {
 
 fn e2e(cfg: &PpoE2eConfig, spaces: &Spaces, device: &Device) -> PpoE2eAgent {
     seeded(device, SEED, || PpoE2eAgent::new(cfg, spaces, device)).expect("agent fits")
-}
-
-fn loss<'a>(eval: &'a Evaluation, name: &str) -> &'a Tensor<1> {
-    &eval
-        .aux_losses
-        .iter()
-        .find(|(n, _)| *n == name)
-        .expect(name)
-        .1
-}
-
-/// Σ|grad| over a module's parameters (0 when none has a gradient).
-struct Moved<'a> {
-    grads: &'a GradientsParams,
-    total: f64,
-}
-
-impl ModuleVisitor for Moved<'_> {
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        if let Some(g) = self.grads.get::<D>(param.id) {
-            self.total += to_vec(g.abs().sum())[0] as f64;
-        }
-    }
-}
-
-fn moved<M: Module>(m: &M, grads: &GradientsParams) -> bool {
-    let mut v = Moved { grads, total: 0.0 };
-    m.visit(&mut v);
-    v.total > 0.0
 }
 
 #[test]

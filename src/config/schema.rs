@@ -22,9 +22,22 @@ pub struct Experiment {
     pub agent: AgentConfig,
     pub trainer: TrainerConfig,
     pub curriculum: Curriculum,
-    /// Weight of each auxiliary loss the agent defines (λ1–λ4 for the navigation agent).
+    /// Weight of each auxiliary loss the agent defines (λ1–λ4 for the navigation agent). A
+    /// null weight drops one that an included file set (`cons: null`), a null map all of them.
+    #[serde(deserialize_with = "weights")]
     pub loss_weights: BTreeMap<String, f64>,
     pub logging: LoggingConfig,
+}
+
+/// `loss_weights` without its null entries: an agent without one of the losses of the config it
+/// includes drops that weight, as a null map drops every weight.
+fn weights<'de, D: serde::Deserializer<'de>>(d: D) -> Result<BTreeMap<String, f64>, D::Error> {
+    let written: Option<BTreeMap<String, Option<f64>>> = Option::deserialize(d)?;
+    Ok(written
+        .unwrap_or_default()
+        .into_iter()
+        .filter_map(|(name, w)| Some((name, w?)))
+        .collect())
 }
 
 /// Which environment, how many copies, on how many threads. `id` picks the env, as `name`

@@ -1,0 +1,9 @@
+# The single-level world model baseline: hwm_nav.yaml with only the agent changed. One GRU state
+# over all inputs carries the auxiliary predictions hwm splits between its two world models,
+# under hwm's loss weights (sem, reach, risk, latent, inherited); it has no sub-goals for L_cons
+# to tie the actions to, so that weight is dropped.
+include: ../hwm_nav.yaml
+agent:
+  name: single_wm
+  encoder: {backbone: small_cnn, hidden: 128}
+loss_weights: {cons: null}
