@@ -16,8 +16,10 @@ pub mod mlp;
 pub mod ppo_e2e;
 pub mod prior;
 pub mod registry;
+pub mod single_wm;
 pub mod spaces;
 pub mod tensor;
+pub mod tracks;
 
 pub use agent::{
     Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,
