@@ -88,6 +88,9 @@ pub struct ObsToggles {
     pub goal: bool,
     pub alert: bool,
     pub obstacles: bool,
+    /// The oracle's privileged fields (true occupancy, pedestrians' states; see
+    /// [`super::privileged`]). Off by default: no other agent may read them.
+    pub privileged: bool,
 }
 
 impl Default for ObsToggles {
@@ -100,6 +103,7 @@ impl Default for ObsToggles {
             goal: true,
             alert: true,
             obstacles: true,
+            privileged: false,
         }
     }
 }
@@ -418,6 +422,13 @@ impl NavConfig {
             self.reach_budget_steps <= 400,
             "reach_budget_steps",
             "must be <= 400",
+        )?;
+        check(
+            !self.observations.privileged
+                || super::privileged::window_side(self) <= super::privileged::MAX_SIDE,
+            "observations.privileged",
+            "its map window, 2 (geodesic_max + 1 m) / grid_resolution cells a side, must be \
+             at most 1024 cells",
         )?;
         self.noise.validate()
     }

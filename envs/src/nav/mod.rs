@@ -42,6 +42,7 @@ pub mod noise;
 pub mod obstacles;
 pub mod physics;
 pub mod planner;
+pub mod privileged;
 pub mod render;
 pub mod reward;
 pub mod scene;
@@ -218,6 +219,8 @@ impl NavEnv {
             a.resolution == b.resolution
                 && a.observations == b.observations
                 && a.k_nearest == b.k_nearest
+                && (!a.observations.privileged
+                    || privileged::window_side(a) == privileged::window_side(b))
         };
         if !same(cfg, &self.cfg) {
             return Err(NavError::Config {
@@ -440,6 +443,12 @@ impl NavEnv {
                     cfg.sensing_range,
                     f.f32(),
                 );
+            } else if i == self.idx.privileged_map {
+                privileged::write_map(w, ep, f.u8());
+            } else if i == self.idx.privileged_frame {
+                privileged::write_frame(w, ep, privileged::window_side(cfg), f.f32());
+            } else if i == self.idx.privileged_peds {
+                privileged::write_peds(ep, f.f32());
             }
         }
         if rgb.is_some() || depth.is_some() || semantic.is_some() {

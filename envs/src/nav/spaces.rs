@@ -13,6 +13,9 @@ pub struct ObsIndex {
     pub goal: Option<usize>,
     pub alert: Option<usize>,
     pub obstacles: Option<usize>,
+    pub privileged_map: Option<usize>,
+    pub privileged_frame: Option<usize>,
+    pub privileged_peds: Option<usize>,
 }
 
 /// Info fields, always present, in this order.
@@ -69,6 +72,23 @@ pub fn observation_space(cfg: &NavConfig) -> (ObsSpace, ObsIndex) {
         &mut idx.obstacles,
         FieldSpec::new("obstacles", &[cfg.k_nearest, 5], DType::F32),
     );
+    let side = super::privileged::window_side(cfg);
+    for (slot, spec) in [
+        (
+            &mut idx.privileged_map,
+            FieldSpec::new("privileged_map", &[side, side], DType::U8).bounded(0.0, 1.0),
+        ),
+        (
+            &mut idx.privileged_frame,
+            FieldSpec::new("privileged_frame", &[6], DType::F32),
+        ),
+        (
+            &mut idx.privileged_peds,
+            FieldSpec::new("privileged_peds", &[super::privileged::PEDS, 5], DType::F32),
+        ),
+    ] {
+        add(t.privileged, slot, spec);
+    }
     (ObsSpace::new(fields), idx)
 }
 
