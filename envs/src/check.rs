@@ -100,13 +100,16 @@ pub mod tagged {
     use serde::Deserialize;
     use serde_yaml::{Mapping, Value};
 
-    /// The section's map without its tag, and the tag's value.
+    /// The section's map without its tag, and the tag's value. A key set to null is left out
+    /// (it takes its default): that is how a config that includes another unsets a key the
+    /// other one set, e.g. `hwm`'s `encoder` under an agent that has none.
     pub fn split<'de, D: Deserializer<'de>>(
         deserializer: D,
         tag: &'static str,
         variants: &'static [&'static str],
     ) -> Result<(String, Value), D::Error> {
         let mut map = Mapping::deserialize(deserializer)?;
+        map.retain(|_, v| !v.is_null());
         let name = match map.remove(tag) {
             Some(Value::String(name)) => name,
             Some(other) => {
