@@ -174,6 +174,11 @@ pub trait Memory: Send {
     fn trace(&self) -> Vec<serde_json::Value> {
         Vec::new()
     }
+    /// Env `env`'s current state as the agent would draw it on the top-down map (replays):
+    /// for the map agents their map, planned path and targets; nothing by default.
+    fn picture(&self, _env: usize) -> serde_json::Value {
+        serde_json::Value::Null
+    }
 }
 
 /// An agent: a burn module plus the rollout-time logic around it.
@@ -181,6 +186,12 @@ pub trait Agent: Module + Clone + Send + Sync + core::fmt::Debug + 'static {
     type Memory: Memory;
 
     fn heads(&self) -> Vec<HeadSpec>;
+    /// Whether PPO trains the heads (their policy, value and entropy terms). An agent whose
+    /// actions come from a planner (`semantic_map_astar`) says no: its heads' steps are still
+    /// stored and valued (zeros), but only its auxiliary losses train.
+    fn trains_policy(&self) -> bool {
+        true
+    }
     /// True when `evaluate` needs whole sequences (minibatches of env sequences, BPTT).
     fn recurrent(&self) -> bool;
     /// Names of the auxiliary losses `evaluate` returns (each needs a weight in the config).

@@ -11,10 +11,13 @@ pub mod distribution;
 pub mod encoder;
 pub mod gru;
 pub mod hwm;
+pub mod mapping;
 pub mod init;
 pub mod mlp;
+pub mod oracle;
 pub mod ppo_e2e;
 pub mod registry;
+pub mod semantic_map;
 pub mod spaces;
 pub mod tensor;
 
