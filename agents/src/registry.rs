@@ -10,6 +10,8 @@ use crate::gru::{GruAgent, GruConfig};
 use crate::hwm::{HwmAgent, HwmConfig, HwmError};
 use crate::init::seeded;
 use crate::mlp::{MlpAgent, MlpConfig};
+use crate::oracle::{OracleAgent, OracleConfig, OracleError};
+use crate::semantic_map::{SemanticMapAgent, SemanticMapConfig};
 use crate::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use crate::spaces::Spaces;
 
@@ -21,10 +23,19 @@ pub enum AgentConfig {
     Gru(GruConfig),
     Hwm(HwmConfig),
     PpoE2e(PpoE2eConfig),
+    SemanticMapAstar(SemanticMapConfig),
+    Oracle(OracleConfig),
 }
 
 /// The names `agent.name` takes, in `AgentConfig`'s order.
-const NAMES: &[&str] = &["mlp", "gru", "hwm", "ppo_e2e"];
+const NAMES: &[&str] = &[
+    "mlp",
+    "gru",
+    "hwm",
+    "ppo_e2e",
+    "semantic_map_astar",
+    "oracle",
+];
 
 impl<'de> Deserialize<'de> for AgentConfig {
     fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
@@ -33,6 +44,8 @@ impl<'de> Deserialize<'de> for AgentConfig {
             "mlp" => tagged::variant(rest).map(AgentConfig::Mlp),
             "gru" => tagged::variant(rest).map(AgentConfig::Gru),
             "hwm" => tagged::variant(rest).map(AgentConfig::Hwm),
+            "semantic_map_astar" => tagged::variant(rest).map(AgentConfig::SemanticMapAstar),
+            "oracle" => tagged::variant(rest).map(AgentConfig::Oracle),
             _ => tagged::variant(rest).map(AgentConfig::PpoE2e),
         }
     }
@@ -53,6 +66,10 @@ pub enum BuildError {
     Hwm(#[source] HwmError),
     #[error("agent `ppo_e2e` does not fit this env: {0}")]
     PpoE2e(#[source] EncoderError),
+    #[error("agent `semantic_map_astar` does not fit this env: {0}")]
+    SemanticMapAstar(#[source] EncoderError),
+    #[error("agent `oracle` does not fit this env: {0}")]
+    Oracle(#[source] OracleError),
 }
 
 /// Something to do with a freshly built agent, whatever its type (the trainer, evaluation …).
@@ -68,14 +85,36 @@ impl AgentConfig {
             AgentConfig::Gru(_) => "gru",
             AgentConfig::Hwm(_) => "hwm",
             AgentConfig::PpoE2e(_) => "ppo_e2e",
+            AgentConfig::SemanticMapAstar(_) => "semantic_map_astar",
+            AgentConfig::Oracle(_) => "oracle",
+        }
+    }
+
+    /// Whether training has anything to move: false for the `oracle`, which has no parameters
+    /// and is evaluated as it is (`hwmrl eval --config`).
+    pub fn trainable(&self) -> bool {
+        !matches!(self, AgentConfig::Oracle(_))
+    }
+
+    /// Take what the agent must know of the robot and camera from the env's config (the map
+    /// agents project depth and size steps with it); the other agents need nothing.
+    pub fn adopt_env(&mut self, nav: &hwmrl_envs::nav::NavConfig) {
+        match self {
+            AgentConfig::SemanticMapAstar(c) => c.body = nav.into(),
+            AgentConfig::Oracle(c) => c.body = nav.into(),
+            _ => {}
         }
     }
 
     /// The auxiliary losses the agent computes (each takes a weight from `loss_weights`).
     pub fn aux_loss_names(&self) -> Vec<&'static str> {
         match self {
-            AgentConfig::Mlp(_) | AgentConfig::Gru(_) | AgentConfig::PpoE2e(_) => Vec::new(),
+            AgentConfig::Mlp(_)
+            | AgentConfig::Gru(_)
+            | AgentConfig::PpoE2e(_)
+            | AgentConfig::Oracle(_) => Vec::new(),
             AgentConfig::Hwm(c) => c.aux_loss_names(),
+            AgentConfig::SemanticMapAstar(_) => vec!["sem"],
         }
     }
 
@@ -86,6 +125,8 @@ impl AgentConfig {
             AgentConfig::Gru(c) => c.validate(),
             AgentConfig::Hwm(c) => c.validate(),
             AgentConfig::PpoE2e(c) => c.validate(),
+            AgentConfig::SemanticMapAstar(c) => c.validate(),
+            AgentConfig::Oracle(c) => c.validate(),
         }
     }
 
@@ -114,6 +155,12 @@ impl AgentConfig {
             })?),
             AgentConfig::PpoE2e(c) => f.run(init(device, seed, || {
                 PpoE2eAgent::new(c, spaces, device).map_err(BuildError::PpoE2e)
+            })?),
+            AgentConfig::SemanticMapAstar(c) => f.run(init(device, seed, || {
+                SemanticMapAgent::new(c, spaces, device).map_err(BuildError::SemanticMapAstar)
+            })?),
+            AgentConfig::Oracle(c) => f.run(init(device, seed, || {
+                OracleAgent::new(c, spaces).map_err(BuildError::Oracle)
             })?),
         })
     }
