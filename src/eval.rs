@@ -90,6 +90,25 @@ pub fn evaluate(
     opts: EvalOptions,
 ) -> Result<EvalReport, TrainError> {
     let ckpt = checkpoint::latest(run_dir)?;
+    evaluate_from(exp, env, Some(&ckpt), opts)
+}
+
+/// Evaluate the agent of `exp` as built from its seed, without training (`hwmrl eval --config`):
+/// what a planner (`oracle`, `semantic_map_astar`) achieves, or an untrained network.
+pub fn evaluate_untrained(
+    exp: &Experiment,
+    env: &EnvConfig,
+    opts: EvalOptions,
+) -> Result<EvalReport, TrainError> {
+    evaluate_from(exp, env, None, opts)
+}
+
+fn evaluate_from(
+    exp: &Experiment,
+    env: &EnvConfig,
+    ckpt: Option<&Path>,
+    opts: EvalOptions,
+) -> Result<EvalReport, TrainError> {
     let mut venv = make_vec_env(env)?;
     venv.reset(opts.seed)?;
     let spaces = Spaces {
@@ -98,16 +117,11 @@ pub fn evaluate(
         info: venv.info_space().clone(),
     };
     let device = Device::flex();
-    let (returns, lengths, metrics) = exp.agent.build(
-        &spaces,
-        &device,
-        None,
-        Episodes {
-            venv,
-            opts,
-            ckpt: &ckpt,
-        },
-    )??;
+    // Without a checkpoint the parameters are drawn from the seed, as training would start.
+    let seed = ckpt.is_none().then_some(exp.seed);
+    let (returns, lengths, metrics) =
+        exp.agent
+            .build(&spaces, &device, seed, Episodes { venv, opts, ckpt })??;
     let mut summary = BTreeMap::new();
     summary.insert("return".to_string(), summarize(&returns));
     summary.insert("length".to_string(), summarize(&lengths));
@@ -130,7 +144,9 @@ pub fn evaluate(
         psc: means.get("psc").copied(),
         metrics: means,
         summary,
-        checkpoint: ckpt.display().to_string(),
+        checkpoint: ckpt.map_or(format!("none (untrained, seed {})", exp.seed), |c| {
+            c.display().to_string()
+        }),
     })
 }
 
@@ -139,7 +155,7 @@ type Results = (Vec<f64>, Vec<f64>, BTreeMap<String, Vec<f64>>);
 struct Episodes<'a> {
     venv: VecEnv,
     opts: EvalOptions<'a>,
-    ckpt: &'a Path,
+    ckpt: Option<&'a Path>,
 }
 
 /// JSON lines written to a temporary file, renamed into place when complete.
@@ -174,7 +190,10 @@ impl WithAgent for Episodes<'_> {
     type Output = Result<Results, TrainError>;
 
     fn run<A: Agent>(mut self, agent: A) -> Self::Output {
-        let agent = checkpoint::load_model(self.ckpt, agent)?;
+        let agent = match self.ckpt {
+            Some(c) => checkpoint::load_model(c, agent)?,
+            None => agent,
+        };
         let n = self.venv.num_envs();
         let targets: Vec<usize> = (0..n).map(|i| (self.opts.episodes + i) / n).collect();
         let mut counts = vec![0usize; n];

@@ -97,11 +97,16 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
     },
-    /// Evaluate a run's latest checkpoint: greedy actions, or with `--sample` actions sampled
-    /// from the policy (reproducible for a seed).
+    /// Evaluate a run's latest checkpoint (or with `--config` instead of `--run-dir`, the
+    /// config's agent untrained, as built from its seed: the planners `oracle` and
+    /// `semantic_map_astar`): greedy actions, or with `--sample` actions sampled from the policy
+    /// (reproducible for a seed).
     Eval {
+        #[arg(long, required_unless_present = "config", conflicts_with = "config")]
+        run_dir: Option<PathBuf>,
+        /// Evaluate this config's agent untrained (no run directory).
         #[arg(long)]
-        run_dir: PathBuf,
+        config: Option<PathBuf>,
         #[arg(long, default_value_t = 20)]
         episodes: usize,
         #[arg(long, default_value_t = 0)]
@@ -144,8 +149,11 @@ enum Command {
     /// Navigation: replay one greedy episode of a run as a trace (JSONL) and a top-down PNG
     /// with the path, graph nodes, sub-goals and predicted risk.
     Replay {
+        #[arg(long, required_unless_present = "config", conflicts_with = "config")]
+        run_dir: Option<PathBuf>,
+        /// Replay this config's agent untrained (no run directory).
         #[arg(long)]
-        run_dir: PathBuf,
+        config: Option<PathBuf>,
         /// The episode: the seed the env is reset with.
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -233,6 +241,14 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 }
             };
             let loaded: Loaded<Experiment> = preflight::load(&config_path, &sets)?;
+            if !loaded.config.agent.trainable() {
+                let why = format!(
+                    "agent `{}` has nothing to train; evaluate it with `hwmrl eval --config FILE`",
+                    loaded.config.agent.name()
+                );
+                let err = hwmrl::envs::check::Invalid::new("agent.name", why);
+                return Err(loaded.locate(err).into());
+            }
             if !resuming {
                 // Without a checkpoint a run directory holds nothing to resume: start over.
                 if hwmrl::checkpoint::exists(&run_dir) {
@@ -328,6 +344,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
         }
         Command::Eval {
             run_dir,
+            config,
             episodes,
             seed,
             json,
@@ -337,25 +354,26 @@ fn run(cli: Cli) -> Result<(), Failure> {
             trace,
             sample,
         } => {
-            let loaded = run_config(&run_dir, split, scenario, sets)?;
+            let source = Source::new(run_dir, config);
+            let loaded = run_config(source.config(), split, scenario, sets)?;
             if episodes == 0 {
                 return Err(fail(2, "--episodes: must be >= 1"));
             }
-            let report = hwmrl::eval::evaluate(
-                &loaded.config,
-                &loaded.config.env,
-                &run_dir,
-                hwmrl::eval::EvalOptions {
-                    episodes,
-                    seed,
-                    policy: if sample {
-                        hwmrl::eval::EvalPolicy::Sample
-                    } else {
-                        hwmrl::eval::EvalPolicy::Greedy
-                    },
-                    trace: trace.as_deref(),
+            let opts = hwmrl::eval::EvalOptions {
+                episodes,
+                seed,
+                policy: if sample {
+                    hwmrl::eval::EvalPolicy::Sample
+                } else {
+                    hwmrl::eval::EvalPolicy::Greedy
                 },
-            )
+                trace: trace.as_deref(),
+            };
+            let (exp, env) = (&loaded.config, &loaded.config.env);
+            let report = match &source {
+                Source::Run(dir) => hwmrl::eval::evaluate(exp, env, dir, opts),
+                Source::Config(_) => hwmrl::eval::evaluate_untrained(exp, env, opts),
+            }
             .map_err(|e| fail(1, e))?;
             if json {
                 println!(
@@ -389,26 +407,31 @@ fn run(cli: Cli) -> Result<(), Failure> {
         }
         Command::Replay {
             run_dir,
+            config,
             seed,
             split,
             scenario,
             out,
             sets,
         } => {
-            let loaded = run_config(&run_dir, split, scenario, sets)?;
+            let source = Source::new(run_dir, config);
+            let loaded = run_config(source.config(), split, scenario, sets)?;
             let exp = &loaded.config;
             let Some(nav) = exp.env.nav() else {
                 return Err(fail(
                     2,
                     format!(
                         "{}: env.id: replay needs the navigation env (`nav`), got `{}`",
-                        run_dir.join("config.yaml").display(),
+                        source.config().display(),
                         exp.env.id()
                     ),
                 ));
             };
-            let report =
-                hwmrl::replay::replay(exp, nav, &run_dir, seed, &out).map_err(|e| fail(1, e))?;
+            let report = match &source {
+                Source::Run(dir) => hwmrl::replay::replay(exp, nav, dir, seed, &out),
+                Source::Config(_) => hwmrl::replay::replay_untrained(exp, nav, seed, &out),
+            }
+            .map_err(|e| fail(1, e))?;
             println!(
                 "{} steps ({}): {} and {}",
                 report.steps,
@@ -421,10 +444,35 @@ fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
+/// What `eval` and `replay` run: a run directory's latest checkpoint, or a config's agent
+/// untrained (clap makes exactly one of the two present).
+enum Source {
+    Run(PathBuf),
+    Config(PathBuf),
+}
+
+impl Source {
+    fn new(run_dir: Option<PathBuf>, config: Option<PathBuf>) -> Self {
+        match (run_dir, config) {
+            (Some(dir), _) => Source::Run(dir),
+            (None, Some(config)) => Source::Config(config),
+            (None, None) => unreachable!("clap requires --run-dir or --config"),
+        }
+    }
+
+    /// The config file: the run's stored one, or the one given.
+    fn config(&self) -> PathBuf {
+        match self {
+            Source::Run(dir) => dir.join("config.yaml"),
+            Source::Config(path) => path.clone(),
+        }
+    }
+}
+
 /// A run's stored config with evaluation overrides: `--split` and `--scenario` are shorthands
 /// for `--set env.nav.split=…` and `--set env.nav.obstacles.preset=…`.
 fn run_config(
-    run_dir: &std::path::Path,
+    config: PathBuf,
     split: Option<String>,
     scenario: Option<String>,
     mut sets: Vec<String>,
@@ -437,7 +485,7 @@ fn run_config(
             sets.push(format!("{key}={v}"));
         }
     }
-    Ok(preflight::load(&run_dir.join("config.yaml"), &sets)?)
+    Ok(preflight::load(&config, &sets)?)
 }
 
 /// The `env.nav` section of a config whose env is the navigation world.

@@ -67,7 +67,9 @@ pub fn update<A: Agent>(
             let mut loss = Tensor::<1>::zeros([1], &device);
             let mut approx_kls = Vec::new();
 
-            for (h, (spec, out)) in heads.iter().zip(eval.heads).enumerate() {
+            // A planner's heads (`trains_policy` false) have no policy or value to learn.
+            let trained = if model.trains_policy() { eval.heads } else { Vec::new() };
+            for (h, (spec, out)) in heads.iter().zip(trained).enumerate() {
                 // Only the steps where the head acted enter its loss, so an agent may leave
                 // the others uncomputed (any finite value).
                 let all = rollout.head_batch(mb, h);

@@ -18,7 +18,10 @@ use crate::env_factory::{make_env, EnvBuildError};
 
 /// Load `path` with `sets`, validate it, and build its envs and agent once.
 pub fn load(path: &Path, sets: &[String]) -> Result<Loaded<Experiment>, ConfigError> {
-    let loaded: Loaded<Experiment> = config::load(path, sets)?;
+    let mut loaded: Loaded<Experiment> = config::load(path, sets)?;
+    if let Some(nav) = loaded.config.env.nav().cloned() {
+        loaded.config.agent.adopt_env(&nav);
+    }
     check(&loaded.config).map_err(|e| loaded.locate(e))?;
     Ok(loaded)
 }

@@ -2,7 +2,11 @@
 //! written as the agent's trace (`trace.jsonl`, one line per step) and a top-down picture
 //! (`replay.png`): the path coloured by the risk r̂ predicted towards the sub-goal (green → red),
 //! the graph's nodes at the end (goal green, explored blue, key magenta, frontier grey), and
-//! every high-level decision as a yellow line to the chosen node.
+//! every high-level decision as a yellow line to the chosen node. A map agent
+//! (`semantic_map_astar`, `oracle`) draws its own picture instead ([`Memory::picture`]): the
+//! cells of its map at the last step (occupied ones in their predicted category's colour, seen
+//! free ones pale), its last planned path (orange dots) and a yellow line to each new target
+//! (goal or frontier) from where it was chosen.
 
 use std::path::{Path, PathBuf};
 
@@ -38,6 +42,26 @@ pub fn replay(
     out: &Path,
 ) -> Result<ReplayReport, TrainError> {
     let ckpt = checkpoint::latest(run_dir)?;
+    replay_from(exp, nav, Some(&ckpt), seed, out)
+}
+
+/// Replay with the agent as built from the experiment's seed, untrained (`replay --config`).
+pub fn replay_untrained(
+    exp: &Experiment,
+    nav: &NavConfig,
+    seed: u64,
+    out: &Path,
+) -> Result<ReplayReport, TrainError> {
+    replay_from(exp, nav, None, seed, out)
+}
+
+fn replay_from(
+    exp: &Experiment,
+    nav: &NavConfig,
+    ckpt: Option<&Path>,
+    seed: u64,
+    out: &Path,
+) -> Result<ReplayReport, TrainError> {
     let env = NavEnv::new(nav).map_err(EnvBuildError::Nav)?;
     let spaces = Spaces {
         obs: env.observation_space().clone(),
@@ -48,10 +72,10 @@ pub fn replay(
     exp.agent.build(
         &spaces,
         &Device::flex(),
-        None,
+        ckpt.is_none().then_some(exp.seed),
         Episode {
             env,
-            ckpt: &ckpt,
+            ckpt,
             seed,
             out,
         },
@@ -60,7 +84,7 @@ pub fn replay(
 
 struct Episode<'a> {
     env: NavEnv,
-    ckpt: &'a Path,
+    ckpt: Option<&'a Path>,
     seed: u64,
     out: &'a Path,
 }
@@ -69,7 +93,10 @@ impl WithAgent for Episode<'_> {
     type Output = Result<ReplayReport, TrainError>;
 
     fn run<A: Agent>(mut self, agent: A) -> Self::Output {
-        let agent = checkpoint::load_model(self.ckpt, agent)?;
+        let agent = match self.ckpt {
+            Some(c) => checkpoint::load_model(c, agent)?,
+            None => agent,
+        };
         let mut memory = agent.new_memory(1);
         memory.set_tracing(true);
         let mut obs = ObsBatch::zeros(self.env.observation_space(), 1);
@@ -77,14 +104,12 @@ impl WithAgent for Episode<'_> {
         self.env
             .try_reset(Some(self.seed), &mut obs.row_mut(0))
             .map_err(EnvBuildError::Nav)?;
-        let mut trace: Vec<TraceStep> = Vec::new();
+        let mut records: Vec<serde_json::Value> = Vec::new();
         let mut start = true;
         let success = loop {
             let act = agent.act(&obs, &[start], &mut memory, ActMode::Greedy);
             start = false;
-            if let Some(record) = memory.trace().into_iter().next() {
-                trace.push(serde_json::from_value(record).unwrap_or_default());
-            }
+            records.extend(memory.trace().into_iter().next());
             let Actions::Discrete(a) = &act.env_actions else {
                 unreachable!("the navigation world has discrete actions")
             };
@@ -101,13 +126,24 @@ impl WithAgent for Episode<'_> {
                     .any(|&(k, v)| k == "success" && v > 0.5);
             }
         };
+        // The agent's state after its last act (the env's last step does not change it).
+        let picture = memory.picture(0);
         let trace_path = self.out.join("trace.jsonl");
         let file =
             std::fs::File::create(&trace_path).map_err(|e| TrainError::io(&trace_path, e))?;
-        write_jsonl(std::io::BufWriter::new(file), &trace)
-            .map_err(|e| TrainError::io(&trace_path, e))?;
+        let out = std::io::BufWriter::new(file);
+        let overlay = if picture.is_null() {
+            let trace: Vec<TraceStep> = records
+                .into_iter()
+                .map(|r| serde_json::from_value(r).unwrap_or_default())
+                .collect();
+            write_jsonl(out, &trace).map_err(|e| TrainError::io(&trace_path, e))?;
+            overlay(&self.env, &trace)
+        } else {
+            write_records(out, &records).map_err(|e| TrainError::io(&trace_path, e))?;
+            map_overlay(&self.env, &records, &picture)
+        };
         let image = self.out.join("replay.png");
-        let overlay = overlay(&self.env, &trace);
         self.env
             .save_map_with(&image, Some(&overlay))
             .map_err(|e| TrainError::Io(e.to_string()))?;
@@ -151,6 +187,50 @@ fn overlay(env: &NavEnv, trace: &[TraceStep]) -> Overlay {
             .iter()
             .filter(|t| t.decided)
             .filter_map(|t| Some((world([t.pose[0], t.pose[1]]), node_at(t)?)))
+            .collect(),
+    }
+}
+
+fn write_records(mut out: impl std::io::Write, records: &[serde_json::Value]) -> std::io::Result<()> {
+    for r in records {
+        writeln!(out, "{r}")?;
+    }
+    out.flush()
+}
+
+/// A map agent's picture ([`Memory::picture`]) and poses in world coordinates.
+fn map_overlay(env: &NavEnv, records: &[serde_json::Value], picture: &serde_json::Value) -> Overlay {
+    let world = |p: [f32; 2]| env.start_frame_to_world(p).unwrap_or(Vec2::new(0.0, 0.0));
+    let nums = |v: &serde_json::Value| -> Vec<f32> {
+        v.as_array()
+            .map_or(Vec::new(), |a| a.iter().filter_map(|x| x.as_f64()).map(|x| x as f32).collect())
+    };
+    let rows = |key: &str| -> Vec<Vec<f32>> {
+        picture[key].as_array().map_or(Vec::new(), |a| a.iter().map(nums).collect())
+    };
+    let mut nodes: Vec<(Vec2, [u8; 3])> = rows("cells")
+        .into_iter()
+        .filter(|c| c.len() == 5)
+        .map(|c| (world([c[0], c[1]]), [c[2] as u8, c[3] as u8, c[4] as u8]))
+        .collect();
+    nodes.extend(
+        rows("path")
+            .into_iter()
+            .filter(|p| p.len() == 2)
+            .map(|p| (world([p[0], p[1]]), [255, 140, 0])),
+    );
+    Overlay {
+        path: records
+            .iter()
+            .map(|r| nums(&r["pose"]))
+            .filter(|p| p.len() >= 2)
+            .map(|p| (world([p[0], p[1]]), 0.0))
+            .collect(),
+        nodes,
+        subgoals: rows("targets")
+            .into_iter()
+            .filter(|t| t.len() == 4)
+            .map(|t| (world([t[0], t[1]]), world([t[2], t[3]])))
             .collect(),
     }
 }
