@@ -255,6 +255,30 @@ const CASES: &[Case] = &[
         expect: "exp.yaml:3: agent.encoder.backbone: unknown variant `resnet50`",
     },
     Case {
+        name: "map cell outside its range (semantic_map_astar)",
+        files: &[(
+            "exp.yaml",
+            "agent:\n  name: semantic_map_astar\n  map:\n    cell: 0.5\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:4: agent.map.cell: must be in [0.05, 0.25], got 0.5",
+    },
+    Case {
+        name: "oracle horizon too long",
+        files: &[("exp.yaml", "agent:\n  name: oracle\n  horizon: 500\n")],
+        args: &[],
+        expect: "exp.yaml:3: agent.horizon: must be in 0..=100, got 500",
+    },
+    Case {
+        name: "oracle without the privileged observations",
+        files: &[(
+            "exp.yaml",
+            "env: {id: nav, num_envs: 1, nav: {resolution: 16}}\nagent:\n  name: oracle\n",
+        )],
+        args: &[],
+        expect: "exp.yaml:3: agent.name: agent `oracle` does not fit this env: observation field `privileged_map` is missing",
+    },
+    Case {
         name: "agent that does not fit the env",
         files: &[("exp.yaml", "env: {id: CartPole-v1}\nagent:\n  name: hwm\n")],
         args: &[],

@@ -1,0 +1,15 @@
+# The privileged oracle, the upper bound of each preset (not in the paper, not trained):
+# hwm_nav.yaml with the agent changed and the env's privileged observations on (true occupancy,
+# pedestrians' positions and velocities), which only this config turns on. Evaluate it with
+#   hwmrl eval --config configs/baselines/oracle.yaml --split test --scenario dense --episodes 1000
+include: ../hwm_nav.yaml
+env:
+  nav:
+    observations: {privileged: true}
+agent:
+  name: oracle
+  encoder: null  # hwm's, which this agent has not
+  horizon: 4
+  margin: 0.1
+  ped_range: 3.0
+loss_weights: null

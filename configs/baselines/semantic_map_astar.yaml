@@ -1,0 +1,10 @@
+# The classical map-based baseline (semantic map + A*): hwm_nav.yaml with only the agent changed.
+# The policy is a planner and does not train; its semantic head trains with `sem`, the one loss
+# it has (weight 1, the default of a loss the config does not weigh).
+include: ../hwm_nav.yaml
+agent:
+  name: semantic_map_astar
+  encoder: null  # hwm's, which this agent has not
+  map: {cell: 0.1, margin: 4.0, unknown_cost: 1.5, clearance: 0.05, soft_band: 0.15}
+  head_hidden: 64
+loss_weights: null
