@@ -24,7 +24,10 @@ def main():
     eps = collections.OrderedDict()
     with open(a.trace) as f:
         for line in f:
-            r = json.loads(line)
+            try:
+                r = json.loads(line)
+            except json.JSONDecodeError:  # a trace still being written ends mid-line
+                continue
             eps.setdefault((r["env"], r["episode"]), []).append(r)
     kinds = collections.Counter()
     rows = []

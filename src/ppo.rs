@@ -68,7 +68,11 @@ pub fn update<A: Agent>(
             let mut approx_kls = Vec::new();
 
             // A planner's heads (`trains_policy` false) have no policy or value to learn.
-            let trained = if model.trains_policy() { eval.heads } else { Vec::new() };
+            let trained = if model.trains_policy() {
+                eval.heads
+            } else {
+                Vec::new()
+            };
             for (h, (spec, out)) in heads.iter().zip(trained).enumerate() {
                 // Only the steps where the head acted enter its loss, so an agent may leave
                 // the others uncomputed (any finite value).

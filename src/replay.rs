@@ -191,7 +191,10 @@ fn overlay(env: &NavEnv, trace: &[TraceStep]) -> Overlay {
     }
 }
 
-fn write_records(mut out: impl std::io::Write, records: &[serde_json::Value]) -> std::io::Result<()> {
+fn write_records(
+    mut out: impl std::io::Write,
+    records: &[serde_json::Value],
+) -> std::io::Result<()> {
     for r in records {
         writeln!(out, "{r}")?;
     }
@@ -199,14 +202,24 @@ fn write_records(mut out: impl std::io::Write, records: &[serde_json::Value]) ->
 }
 
 /// A map agent's picture ([`Memory::picture`]) and poses in world coordinates.
-fn map_overlay(env: &NavEnv, records: &[serde_json::Value], picture: &serde_json::Value) -> Overlay {
+fn map_overlay(
+    env: &NavEnv,
+    records: &[serde_json::Value],
+    picture: &serde_json::Value,
+) -> Overlay {
     let world = |p: [f32; 2]| env.start_frame_to_world(p).unwrap_or(Vec2::new(0.0, 0.0));
     let nums = |v: &serde_json::Value| -> Vec<f32> {
-        v.as_array()
-            .map_or(Vec::new(), |a| a.iter().filter_map(|x| x.as_f64()).map(|x| x as f32).collect())
+        v.as_array().map_or(Vec::new(), |a| {
+            a.iter()
+                .filter_map(|x| x.as_f64())
+                .map(|x| x as f32)
+                .collect()
+        })
     };
     let rows = |key: &str| -> Vec<Vec<f32>> {
-        picture[key].as_array().map_or(Vec::new(), |a| a.iter().map(nums).collect())
+        picture[key]
+            .as_array()
+            .map_or(Vec::new(), |a| a.iter().map(nums).collect())
     };
     let mut nodes: Vec<(Vec2, [u8; 3])> = rows("cells")
         .into_iter()

@@ -44,7 +44,11 @@ fn semantic_map_astar_trains_only_its_semantic_head() {
     let tmp = common::tempdir();
     let dir = tmp.path().join("run");
     let dir_s = dir.to_str().unwrap();
-    let mut args = with(&["train", "--config", "configs/baselines/semantic_map_astar.yaml"]);
+    let mut args = with(&[
+        "train",
+        "--config",
+        "configs/baselines/semantic_map_astar.yaml",
+    ]);
     args.extend([
         "--run-dir",
         dir_s,
@@ -74,11 +78,18 @@ fn semantic_map_astar_trains_only_its_semantic_head() {
         .collect();
     // From about ln 21 (uniform over the categories) down.
     assert!(sem[0] > 2.0 && sem[4] < 0.8 * sem[0], "sem loss {sem:?}");
-    assert!(lines.iter().all(|l| l.get("train/policy_gradient_loss").is_none()
-        && l.get("train/value_loss").is_none()));
+    assert!(lines
+        .iter()
+        .all(|l| l.get("train/policy_gradient_loss").is_none()
+            && l.get("train/value_loss").is_none()));
     assert!(lines.iter().all(|l| l["train/sem_acc"].as_f64().is_some()));
     let report: serde_json::Value = serde_json::from_str(&ok(&with(&[
-        "eval", "--run-dir", dir_s, "--episodes", "2", "--json",
+        "eval",
+        "--run-dir",
+        dir_s,
+        "--episodes",
+        "2",
+        "--json",
     ])))
     .unwrap();
     assert_eq!(report["episodes"], 2);
@@ -99,7 +110,10 @@ fn the_oracle_evaluates_from_its_config_and_has_nothing_to_train() {
     ])))
     .unwrap();
     assert_eq!(report["episodes"], 2);
-    assert!(report["checkpoint"].as_str().unwrap().starts_with("none (untrained"));
+    assert!(report["checkpoint"]
+        .as_str()
+        .unwrap()
+        .starts_with("none (untrained"));
     let tmp = common::tempdir();
     let dir = tmp.path().join("run");
     let out = run(&[
@@ -112,12 +126,19 @@ fn the_oracle_evaluates_from_its_config_and_has_nothing_to_train() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("oracle.yaml:") && err.contains("agent.name: agent `oracle` has nothing to train"),
+        err.contains("oracle.yaml:")
+            && err.contains("agent.name: agent `oracle` has nothing to train"),
         "{err}"
     );
     assert!(!dir.exists());
     // --run-dir and --config exclude each other.
-    let out = run(&["eval", "--config", "configs/baselines/oracle.yaml", "--run-dir", "x"]);
+    let out = run(&[
+        "eval",
+        "--config",
+        "configs/baselines/oracle.yaml",
+        "--run-dir",
+        "x",
+    ]);
     assert_eq!(out.status.code(), Some(2));
 }
 
@@ -157,7 +178,9 @@ fn replay_draws_a_map_agents_map_path_and_targets() {
     ] {
         let out = tmp.path().join(config.replace('/', "_"));
         let trace = replay(config, &out);
-        assert!(trace.iter().all(|r| r["pose"].is_array() && r["plan"].is_string()));
+        assert!(trace
+            .iter()
+            .all(|r| r["pose"].is_array() && r["plan"].is_string()));
         assert!(trace.iter().any(|r| r["plan"] == "goal"), "{config}");
         // The planned path's dots; the semantic map's seen-free cells.
         assert!(pixels(&out, [255, 140, 0]) > 0, "{config}: no path drawn");

@@ -104,7 +104,11 @@ impl CostGrid for Costs<'_> {
 /// (paths keep off the walls), else free.
 fn static_costs(map: &[u8], side: usize) -> Vec<u32> {
     let occupied = |x: i64, y: i64| {
-        x < 0 || y < 0 || x >= side as i64 || y >= side as i64 || map[y as usize * side + x as usize] != 0
+        x < 0
+            || y < 0
+            || x >= side as i64
+            || y >= side as i64
+            || map[y as usize * side + x as usize] != 0
     };
     (0..side * side)
         .map(|i| {
@@ -169,7 +173,9 @@ impl OracleAgent {
             let n = (r / frame.cell).ceil() as i64;
             for k in 0..=horizon {
                 let q = p.pos + p.vel * (k as f32 * b.step_seconds);
-                let Some(centre) = frame.cell_of(q) else { continue };
+                let Some(centre) = frame.cell_of(q) else {
+                    continue;
+                };
                 let (cx, cy) = frame.xy(centre);
                 for dy in -n..=n {
                     for dx in -n..=n {
@@ -202,7 +208,13 @@ impl OracleAgent {
 
     /// The planner's `action`, unless it steps towards a pedestrian (yield: turn away) or the
     /// robot is yielding already (keep turning until a forward step is safe, then take it).
-    fn guard(&self, pose: Pose, action: usize, peds: &[Ped], yield_turn: &mut Option<usize>) -> usize {
+    fn guard(
+        &self,
+        pose: Pose,
+        action: usize,
+        peds: &[Ped],
+        yield_turn: &mut Option<usize>,
+    ) -> usize {
         let threat = self.threat(pose, peds);
         match (*yield_turn, threat) {
             (Some(_), None) => {
@@ -242,12 +254,14 @@ impl OracleAgent {
         let goal = f32_row(obs, f.goal, i);
         let goal_w = goal_position(pose, goal);
         let peds = peds(f32_row(obs, f.peds, i));
+        let mut kept = std::mem::take(&mut state.kept);
         let mut costs = Costs {
             side,
             fixed: &state.static_costs,
             blocked: vec![false; side * side],
         };
-        let escape = b.robot_radius + self.cfg.margin + peds.iter().map(|p| p.radius).fold(0.0, f32::max);
+        let escape =
+            b.robot_radius + self.cfg.margin + peds.iter().map(|p| p.radius).fold(0.0, f32::max);
         // Round the predicted paths; when they cut the goal off, round the current discs;
         // when those do, on the static map.
         let mut decision = Decision::default();
@@ -257,12 +271,13 @@ impl OracleAgent {
             if let Some(h) = horizon {
                 self.stamp_pedestrians(&frame, pose.pos, &peds, h, &mut costs.blocked);
             }
-            decision = navigate(&costs, &frame, pose, goal_w, goal[0], b, escape);
+            decision = navigate(&costs, &frame, pose, goal_w, goal[0], b, escape, &mut kept);
             if decision.kind == crate::mapping::PlanKind::Goal {
                 break;
             }
             cut_off = true;
         }
+        memory.envs[i].kept = kept;
         let mut turn = memory.envs[i].yield_turn;
         let action = self.guard(pose, decision.action, &peds, &mut turn);
         memory.envs[i].yield_turn = turn;
@@ -277,7 +292,14 @@ impl OracleAgent {
             notes.insert("goal_dist".into(), goal[0].into());
             notes.insert("cut_off".into(), cut_off.into());
             notes.insert("yielded".into(), yielded.into());
-            notes.insert("ped_gap".into(), if nearest.is_finite() { nearest.into() } else { serde_json::Value::Null });
+            notes.insert(
+                "ped_gap".into(),
+                if nearest.is_finite() {
+                    nearest.into()
+                } else {
+                    serde_json::Value::Null
+                },
+            );
         }
         // Trace and picture in the start frame, like every agent's pose.
         let to_start = |q: Vec2| {

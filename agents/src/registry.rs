@@ -11,8 +11,8 @@ use crate::hwm::{HwmAgent, HwmConfig, HwmError};
 use crate::init::seeded;
 use crate::mlp::{MlpAgent, MlpConfig};
 use crate::oracle::{OracleAgent, OracleConfig, OracleError};
-use crate::semantic_map::{SemanticMapAgent, SemanticMapConfig};
 use crate::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
+use crate::semantic_map::{SemanticMapAgent, SemanticMapConfig};
 use crate::spaces::Spaces;
 
 /// The `agent:` section of a config: `name` picks the agent, the other keys configure it.

@@ -56,7 +56,9 @@ impl WithAgent for Episode {
         memory.set_tracing(true);
         let mut obs = ObsBatch::zeros(self.env.observation_space(), 1);
         let mut info = ObsBatch::zeros(self.env.info_space(), 1);
-        self.env.try_reset(Some(3), &mut obs.row_mut(0)).expect("reset");
+        self.env
+            .try_reset(Some(3), &mut obs.row_mut(0))
+            .expect("reset");
         let mut start = true;
         for steps in 1.. {
             let act = agent.act(&obs, &[start], &mut memory, ActMode::Greedy);

@@ -18,7 +18,8 @@ fn room_env(name: &str, w: f32, h: f32, start: [f32; 3]) -> (NavEnv, NavConfig) 
         start,
         goal: [w - 0.5, h - 0.5],
     });
-    let path = std::env::temp_dir().join(format!("hwmrl-mapping-{name}-{}.json", std::process::id()));
+    let path =
+        std::env::temp_dir().join(format!("hwmrl-mapping-{name}-{}.json", std::process::id()));
     scene.save(&path).expect("scene saved");
     let cfg = NavConfig {
         scene_file: Some(path),
@@ -101,15 +102,21 @@ fn a_wall_in_front_lands_in_the_right_cells_and_the_floor_before_it_is_free() {
     for k in -6..=6 {
         let y = k as f32 * 0.3;
         assert!(
-            occ.iter().any(|p| (p.x - 3.0).abs() <= CELL && (p.y - y).abs() <= 0.2),
+            occ.iter()
+                .any(|p| (p.x - 3.0).abs() <= CELL && (p.y - y).abs() <= 0.2),
             "no wall cell near (3, {y})"
         );
     }
     // The floor between is seen free from the bottom row's floor distance on.
     for x in 10..28 {
         for y in -3..=3 {
-            let c = m.cell_of(Vec2::new(x as f32 * 0.1 + 0.05, y as f32 * 0.1 + 0.05)).unwrap();
-            assert!(m.is_explored(c) && !m.is_occupied(c), "cell ({x}, {y}) not seen free");
+            let c = m
+                .cell_of(Vec2::new(x as f32 * 0.1 + 0.05, y as f32 * 0.1 + 0.05))
+                .unwrap();
+            assert!(
+                m.is_explored(c) && !m.is_occupied(c),
+                "cell ({x}, {y}) not seen free"
+            );
         }
     }
     // Nothing behind the wall is seen.
@@ -140,13 +147,22 @@ fn a_full_turn_in_an_empty_room_maps_its_walls() {
             .fold(f32::INFINITY, f32::min)
     };
     for p in &occ {
-        assert!(wall_gap(world(p)) <= 1.5 * CELL, "occupied cell at {:?} holds no wall", world(p));
+        assert!(
+            wall_gap(world(p)) <= 1.5 * CELL,
+            "occupied cell at {:?} holds no wall",
+            world(p)
+        );
     }
     // Along each wall's face, every 0.2 m away from the corners, an occupied cell is near.
     let faces: Vec<Vec2> = (2..19)
         .flat_map(|k| {
             let t = k as f32 * 0.2;
-            [Vec2::new(0.0, t), Vec2::new(4.0, t), Vec2::new(t, 0.0), Vec2::new(t, 4.0)]
+            [
+                Vec2::new(0.0, t),
+                Vec2::new(4.0, t),
+                Vec2::new(t, 0.0),
+                Vec2::new(t, 4.0),
+            ]
         })
         .collect();
     for f in faces {
@@ -188,5 +204,8 @@ fn a_goal_behind_walls_falls_back_to_exploration() {
             walled.set_occupied(c);
         }
     }
-    assert_eq!(plan(&walled.costs(costs_unknown), start, goal, 1, 2).kind, PlanKind::None);
+    assert_eq!(
+        plan(&walled.costs(costs_unknown), start, goal, 1, 2).kind,
+        PlanKind::None
+    );
 }

@@ -241,7 +241,8 @@ impl MapGrid {
     fn add_evidence(&mut self, c: Cell, delta: i8) {
         let i = c as usize;
         let was = self.evidence[i] > 0;
-        self.evidence[i] = (self.evidence[i].saturating_add(delta)).clamp(MIN_EVIDENCE, MAX_EVIDENCE);
+        self.evidence[i] =
+            (self.evidence[i].saturating_add(delta)).clamp(MIN_EVIDENCE, MAX_EVIDENCE);
         let is = self.evidence[i] > 0;
         if was != is {
             self.inflate(c, if is { 1 } else { -1 });
@@ -297,7 +298,11 @@ impl super::planner::CostGrid for MapCosts<'_> {
         } else {
             self.unknown
         };
-        Some(if self.map.is_near_obstacle(c) { 2 * base } else { base })
+        Some(if self.map.is_near_obstacle(c) {
+            2 * base
+        } else {
+            base
+        })
     }
 
     fn is_frontier(&self, c: Cell) -> bool {

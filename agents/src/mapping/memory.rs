@@ -9,7 +9,7 @@ use serde_json::{json, Value};
 
 use super::follower::{Pose, FORWARD};
 use super::grid::MapGrid;
-use super::navigate::Decision;
+use super::navigate::{Decision, KeptPlan};
 use crate::agent::Memory;
 
 /// One env's state.
@@ -20,6 +20,8 @@ pub struct EnvState {
     /// The pose and action of the previous step.
     pub last: Option<(Pose, usize)>,
     pub decision: Decision,
+    /// The path to the goal followed on while it stays passable.
+    pub kept: KeptPlan,
     /// The last non-empty plan (what a replay draws; STOP plans nothing).
     pub drawn_path: Vec<Vec2>,
     /// The targets (goal or frontier) the plan led to, each when it changed: (pose, target).
@@ -41,7 +43,10 @@ impl EnvState {
     /// Keep `decision` taken at `pose` as this step's.
     pub fn decided(&mut self, pose: Pose, decision: Decision) {
         if let Some(&t) = decision.path.last() {
-            let moved = self.targets.last().is_none_or(|&(_, old)| old.distance(t) > 0.3);
+            let moved = self
+                .targets
+                .last()
+                .is_none_or(|&(_, old)| old.distance(t) > 0.3);
             if moved {
                 self.targets.push((pose.pos, t));
             }
@@ -128,7 +133,9 @@ impl Memory for MapMemory {
             .iter()
             .map(|s| {
                 let d = &s.decision;
-                let pose = s.last.map_or([0.0; 3], |(p, _)| [p.pos.x, p.pos.y, p.heading]);
+                let pose = s
+                    .last
+                    .map_or([0.0; 3], |(p, _)| [p.pos.x, p.pos.y, p.heading]);
                 let mut r = json!({
                     "pose": pose,
                     "action": d.action,

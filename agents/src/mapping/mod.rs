@@ -22,6 +22,6 @@ pub use config::MapConfig;
 pub use follower::{follow, Pose};
 pub use grid::{Cell, GridFrame, MapGrid};
 pub use memory::{EnvState, MapMemory};
-pub use navigate::{goal_position, navigate, Decision};
+pub use navigate::{goal_position, navigate, Decision, KeptPlan};
 pub use planner::{plan, CostGrid, Plan, PlanKind};
 pub use projection::project;

@@ -1,11 +1,14 @@
 //! One step of a map agent: STOP inside the success radius, else plan from the robot's cell
-//! to the goal (or the nearest frontier) and take the follower's action on that path.
+//! to the goal (or the nearest frontier) and take the follower's action on that path. A path
+//! to the goal is kept while every cell ahead of the robot stays passable, and replanned when
+//! one is blocked, when the robot strays off it, or every [`REPLAN_EVERY`] steps (to take a
+//! better way the map has since revealed): A* every step was most of an evaluation's time.
 
 use hwmrl_envs::nav::geom::Vec2;
 
 use super::body::Body;
 use super::follower::{follow, Pose, STOP};
-use super::grid::GridFrame;
+use super::grid::{Cell, GridFrame};
 use super::planner::{plan, CostGrid, Plan, PlanKind};
 
 /// STOP once the goal is within this share of the success radius (the geodesic distance the
@@ -13,6 +16,35 @@ use super::planner::{plan, CostGrid, Plan, PlanKind};
 pub const STOP_FRACTION: f32 = 0.75;
 /// How far ahead on the path the follower steers (m).
 pub const LOOKAHEAD: f32 = 0.45;
+
+/// Steps a path to the goal is followed before it is replanned anyway.
+pub const REPLAN_EVERY: usize = 4;
+
+/// The path to the goal kept between steps.
+#[derive(Clone, Debug, Default)]
+pub struct KeptPlan {
+    cells: Vec<Cell>,
+    age: usize,
+}
+
+impl KeptPlan {
+    /// The kept path from the robot's position on, when it may be followed further: young
+    /// enough, the robot within a cell and a half of it, every cell ahead passable.
+    fn rest(&self, costs: &impl CostGrid, frame: &GridFrame, pos: Vec2) -> Option<Vec<Cell>> {
+        if self.age >= REPLAN_EVERY {
+            return None;
+        }
+        let (k, d) = self
+            .cells
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| (k, frame.center(c).distance(pos)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        let ahead = &self.cells[k..];
+        (d <= 1.5 * frame.cell && ahead[1..].iter().all(|&c| costs.cost(c).is_some()))
+            .then(|| ahead.to_vec())
+    }
+}
 
 /// What the agent decided and why.
 #[derive(Clone, Debug, Default)]
@@ -24,7 +56,9 @@ pub struct Decision {
 }
 
 /// The robot's action at `pose` towards `goal` (`goal_distance` away) on `costs`, a grid laid
-/// out as `frame`; `clearance` is the radius around the robot its own cell may be left through.
+/// out as `frame`; `clearance` is the radius around the robot its own cell may be left through,
+/// `kept` the path followed so far.
+#[allow(clippy::too_many_arguments)]
 pub fn navigate(
     costs: &impl CostGrid,
     frame: &GridFrame,
@@ -33,6 +67,7 @@ pub fn navigate(
     goal_distance: f32,
     body: &Body,
     clearance: f32,
+    kept: &mut KeptPlan,
 ) -> Decision {
     if goal_distance <= body.success_distance * STOP_FRACTION {
         return Decision {
@@ -42,13 +77,28 @@ pub fn navigate(
         };
     }
     let cells = |m: f32| (m / frame.cell).ceil() as usize;
-    let Plan { cells: path, kind, .. } = plan(
-        costs,
-        frame.clamped_cell(pose.pos),
-        frame.clamped_cell(goal),
-        cells(body.success_distance * 0.5).saturating_sub(1),
-        cells(clearance),
-    );
+    let (path, kind) = match kept.rest(costs, frame, pose.pos) {
+        Some(rest) => {
+            kept.age += 1;
+            (rest, PlanKind::Goal)
+        }
+        None => {
+            let Plan {
+                cells: path, kind, ..
+            } = plan(
+                costs,
+                frame.clamped_cell(pose.pos),
+                frame.clamped_cell(goal),
+                cells(body.success_distance * 0.5).saturating_sub(1),
+                cells(clearance),
+            );
+            *kept = KeptPlan::default();
+            if kind == PlanKind::Goal {
+                kept.cells.clone_from(&path);
+            }
+            (path, kind)
+        }
+    };
     let mut path: Vec<Vec2> = path.iter().map(|&c| frame.center(c)).collect();
     if kind == PlanKind::Goal {
         path.push(goal);

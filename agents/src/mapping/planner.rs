@@ -66,9 +66,7 @@ impl<G: CostGrid> Search<'_, G> {
         }
         let c = (y * self.side + x) as Cell;
         let near_start = (x - self.start.0).abs().max((y - self.start.1).abs()) <= self.escape;
-        self.grid
-            .cost(c)
-            .or_else(|| near_start.then_some(ESCAPE))
+        self.grid.cost(c).or_else(|| near_start.then_some(ESCAPE))
     }
 
     /// 8-neighbours with the move's cost (×10 along a side, ×14 diagonally); a diagonal
@@ -76,7 +74,16 @@ impl<G: CostGrid> Search<'_, G> {
     fn successors(&self, c: Cell) -> Vec<(Cell, u32)> {
         let (x, y) = self.xy(c);
         let mut out = Vec::with_capacity(8);
-        for (dx, dy) in [(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)] {
+        for (dx, dy) in [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ] {
             let Some(k) = self.cost(x + dx, y + dy) else {
                 continue;
             };
@@ -190,7 +197,9 @@ mod tests {
         }
         let mut state = 12345u64;
         let mut next = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (state >> 33) % 100
         };
         let mut found = 0;
@@ -246,6 +255,9 @@ mod tests {
         let g = Text::new(&["....", "....", "##..", "##.."]);
         let p = plan(&g, at(&g, 0, 0), at(&g, 3, 3), 0, 1);
         assert_eq!(p.kind, PlanKind::Goal);
-        assert_eq!(plan(&g, at(&g, 0, 0), at(&g, 3, 3), 0, 0).kind, PlanKind::None);
+        assert_eq!(
+            plan(&g, at(&g, 0, 0), at(&g, 3, 3), 0, 0).kind,
+            PlanKind::None
+        );
     }
 }

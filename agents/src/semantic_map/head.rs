@@ -104,11 +104,7 @@ impl ColumnHead {
         let log_p = log_softmax(logits, 1);
         let idx = int_tensor(targets, &log_p.device()).unsqueeze_dim::<2>(1);
         let picked = log_p.clone().argmax(1);
-        let hits = picked
-            .equal(idx.clone())
-            .int()
-            .sum()
-            .into_scalar::<i64>();
+        let hits = picked.equal(idx.clone()).int().sum().into_scalar::<i64>();
         let acc = hits as f64 / targets.len().max(1) as f64;
         (log_p.gather(1, idx).mean().neg(), acc)
     }

@@ -22,9 +22,7 @@ use crate::agent::{
     Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, TrainBatch,
 };
 use crate::encoder::{EncoderError, ObsFields};
-use crate::mapping::{
-    goal_position, navigate, project, Body, MapConfig, MapGrid, MapMemory, Pose,
-};
+use crate::mapping::{goal_position, navigate, project, Body, MapConfig, MapGrid, MapMemory, Pose};
 use crate::mlp::MAX_WIDTH;
 use crate::spaces::Spaces;
 use crate::tensor::device_of;
@@ -210,6 +208,7 @@ impl Agent for SemanticMapAgent {
                     goal[0],
                     b,
                     b.robot_radius + m.clearance,
+                    &mut state.kept,
                 );
                 let action = decision.action;
                 state.decided(pose, decision);

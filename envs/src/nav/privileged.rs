@@ -110,22 +110,36 @@ mod tests {
         let side = window_side(&cfg);
         assert_eq!(map.len(), side * side);
         let (w, ep) = (env.world().unwrap(), env.episode().unwrap());
-        assert_eq!(&frame[3..], &[ep.spec.start.x, ep.spec.start.y, ep.spec.heading]);
+        assert_eq!(
+            &frame[3..],
+            &[ep.spec.start.x, ep.spec.start.y, ep.spec.heading]
+        );
         let mut checked = 0;
         for k in 0..2000u64 {
             let (r, c) = ((k * 7919) % side as u64, (k * 104729) % side as u64);
             let p = Vec2::new(frame[0], frame[1])
                 + Vec2::new(c as f32 + 0.5, r as f32 + 0.5) * frame[2];
             let free = w.grid.cell(p).is_some_and(|i| w.grid.is_free(i, false));
-            assert_eq!(map[r as usize * side + c as usize] == 0, free, "cell ({c}, {r})");
+            assert_eq!(
+                map[r as usize * side + c as usize] == 0,
+                free,
+                "cell ({c}, {r})"
+            );
             checked += free as usize;
         }
         assert!(checked > 50, "the window shows the scene's floor");
         let n = ep.pedestrians.len();
         assert_eq!(n, 3);
         for p in &ep.pedestrians {
-            let row = peds.chunks_exact(5).take(n).find(|r| r[0] == p.disc.pos.x).unwrap();
-            assert_eq!(row, &[p.disc.pos.x, p.disc.pos.y, p.vel.x, p.vel.y, p.disc.radius]);
+            let row = peds
+                .chunks_exact(5)
+                .take(n)
+                .find(|r| r[0] == p.disc.pos.x)
+                .unwrap();
+            assert_eq!(
+                row,
+                &[p.disc.pos.x, p.disc.pos.y, p.vel.x, p.vel.y, p.disc.radius]
+            );
         }
         assert!(peds[5 * n..].iter().all(|&v| v == 0.0));
     }
