@@ -5,7 +5,14 @@ seed: 0
 env:
   nav:
     resolution: 32
+    # STOP away from the goal costs 1.0 (= |slack| / (1 - gamma)): without it quitting at once
+    # beats a random walk's slack, and PPO collapsed onto STOP on ppo_nav seeds 4, 7, 9 by 30k
+    # steps (agents/src/prior.rs, src/collapse.rs).
+    reward: {failed_stop_penalty: 1.0}
 agent:
   name: hwm
   encoder: {backbone: small_cnn, hidden: 128}
+  # The initial policy's STOP, forward, left, right: early episodes explore instead of ending
+  # after four steps on average (a uniform policy's STOP share).
+  action_prior: [0.02, 0.34, 0.32, 0.32]
 loss_weights: {sem: 0.1, reach: 0.5, risk: 0.5, cons: 0.1, latent: 0.1}

@@ -10,9 +10,11 @@ use crate::gru::{GruAgent, GruConfig};
 use crate::hwm::{HwmAgent, HwmConfig, HwmError};
 use crate::init::seeded;
 use crate::mlp::{MlpAgent, MlpConfig};
+use crate::oracle::{OracleAgent, OracleConfig, OracleError};
 use crate::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use crate::prior::ActionPrior;
 use crate::single_wm::{SingleWmAgent, SingleWmConfig, SingleWmError};
+use crate::semantic_map::{SemanticMapAgent, SemanticMapConfig};
 use crate::spaces::Spaces;
 
 /// The `agent:` section of a config: `name` picks the agent, the other keys configure it.
@@ -24,10 +26,20 @@ pub enum AgentConfig {
     Hwm(HwmConfig),
     PpoE2e(PpoE2eConfig),
     SingleWm(SingleWmConfig),
+    SemanticMapAstar(SemanticMapConfig),
+    Oracle(OracleConfig),
 }
 
 /// The names `agent.name` takes, in `AgentConfig`'s order.
-const NAMES: &[&str] = &["mlp", "gru", "hwm", "ppo_e2e", "single_wm"];
+const NAMES: &[&str] = &[
+    "mlp",
+    "gru",
+    "hwm",
+    "ppo_e2e",
+    "single_wm",
+    "semantic_map_astar",
+    "oracle",
+];
 
 impl<'de> Deserialize<'de> for AgentConfig {
     fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
@@ -37,6 +49,8 @@ impl<'de> Deserialize<'de> for AgentConfig {
             "gru" => tagged::variant(rest).map(AgentConfig::Gru),
             "hwm" => tagged::variant(rest).map(AgentConfig::Hwm),
             "single_wm" => tagged::variant(rest).map(AgentConfig::SingleWm),
+            "semantic_map_astar" => tagged::variant(rest).map(AgentConfig::SemanticMapAstar),
+            "oracle" => tagged::variant(rest).map(AgentConfig::Oracle),
             _ => tagged::variant(rest).map(AgentConfig::PpoE2e),
         }
     }
@@ -67,12 +81,19 @@ pub enum BuildError {
     PpoE2e(#[source] EncoderError),
     #[error("agent `single_wm` does not fit this env: {0}")]
     SingleWm(#[source] SingleWmError),
+    #[error("agent `semantic_map_astar` does not fit this env: {0}")]
+    SemanticMapAstar(#[source] EncoderError),
+    #[error("agent `oracle` does not fit this env: {0}")]
+    Oracle(#[source] OracleError),
 }
 
 impl BuildError {
     /// The config key to blame: the agent's own key when one of its optional inputs is missing
     /// from the env, otherwise `agent.name` (the agent does not fit the env).
     pub fn key(&self) -> String {
+        if let BuildError::ActionPrior { .. } = self {
+            return "agent.action_prior".into();
+        }
         let encoder = match self {
             BuildError::Hwm(HwmError::Encoder(e))
             | BuildError::PpoE2e(e)
@@ -100,22 +121,47 @@ impl AgentConfig {
             AgentConfig::Hwm(_) => "hwm",
             AgentConfig::PpoE2e(_) => "ppo_e2e",
             AgentConfig::SingleWm(_) => "single_wm",
+            AgentConfig::SemanticMapAstar(_) => "semantic_map_astar",
+            AgentConfig::Oracle(_) => "oracle",
+        }
+    }
+
+    /// Whether training has anything to move: false for the `oracle`, which has no parameters
+    /// and is evaluated as it is (`hwmrl eval --config`).
+    pub fn trainable(&self) -> bool {
+        !matches!(self, AgentConfig::Oracle(_))
+    }
+
+    /// Take what the agent must know of the robot and camera from the env's config (the map
+    /// agents project depth and size steps with it); the other agents need nothing.
+    pub fn adopt_env(&mut self, nav: &hwmrl_envs::nav::NavConfig) {
+        match self {
+            AgentConfig::SemanticMapAstar(c) => c.body = nav.into(),
+            AgentConfig::Oracle(c) => c.body = nav.into(),
+            _ => {}
         }
     }
 
     /// The auxiliary losses the agent computes (each takes a weight from `loss_weights`).
     pub fn aux_loss_names(&self) -> Vec<&'static str> {
         match self {
-            AgentConfig::Mlp(_) | AgentConfig::Gru(_) | AgentConfig::PpoE2e(_) => Vec::new(),
+            AgentConfig::Mlp(_)
+            | AgentConfig::Gru(_)
+            | AgentConfig::PpoE2e(_)
+            | AgentConfig::Oracle(_) => Vec::new(),
             AgentConfig::Hwm(c) => c.aux_loss_names(),
             AgentConfig::SingleWm(c) => c.aux_loss_names(),
+            AgentConfig::SemanticMapAstar(_) => vec!["sem"],
         }
     }
 
     /// The initial action probabilities of the agent's (low-level) policy, if set.
     pub fn action_prior(&self) -> Option<&ActionPrior> {
         match self {
-            AgentConfig::Mlp(_) | AgentConfig::Gru(_) => None,
+            AgentConfig::Mlp(_)
+            | AgentConfig::Gru(_)
+            | AgentConfig::SemanticMapAstar(_)
+            | AgentConfig::Oracle(_) => None,
             AgentConfig::Hwm(c) => c.action_prior.as_ref(),
             AgentConfig::PpoE2e(c) => c.action_prior.as_ref(),
             AgentConfig::SingleWm(c) => c.action_prior.as_ref(),
@@ -130,6 +176,8 @@ impl AgentConfig {
             AgentConfig::Hwm(c) => c.validate(),
             AgentConfig::PpoE2e(c) => c.validate(),
             AgentConfig::SingleWm(c) => c.validate(),
+            AgentConfig::SemanticMapAstar(c) => c.validate(),
+            AgentConfig::Oracle(c) => c.validate(),
         }
     }
 
@@ -168,6 +216,12 @@ impl AgentConfig {
             })?),
             AgentConfig::SingleWm(c) => f.run(init(device, seed, || {
                 SingleWmAgent::new(c, spaces, device).map_err(BuildError::SingleWm)
+            })?),
+            AgentConfig::SemanticMapAstar(c) => f.run(init(device, seed, || {
+                SemanticMapAgent::new(c, spaces, device).map_err(BuildError::SemanticMapAstar)
+            })?),
+            AgentConfig::Oracle(c) => f.run(init(device, seed, || {
+                OracleAgent::new(c, spaces).map_err(BuildError::Oracle)
             })?),
         })
     }
