@@ -99,6 +99,7 @@ fn it_is_ppo_e2e_plus_the_prediction_heads_and_nothing_else() {
     // The rest is ppo_e2e's, drawn identically from the same seed.
     let e2e_cfg = PpoE2eConfig {
         encoder: cfg.encoder.clone(),
+        ..PpoE2eConfig::default()
     };
     let e2e = seeded(&device, SEED, || {
         PpoE2eAgent::new(&e2e_cfg, &spaces, &device)
