@@ -247,10 +247,23 @@ impl VecEnv {
 
     /// Reset every env, env `i` seeded with [`env_seed`]`(seed, i)`.
     pub fn reset(&mut self, seed: u64) -> Result<(), VecEnvError> {
+        let seeds: Vec<Option<u64>> = (0..self.slots.len())
+            .map(|i| Some(env_seed(seed, i)))
+            .collect();
+        self.reset_each(&seeds)
+    }
+
+    /// Reset env `i` with `seeds[i]`; `None` continues that env's generator (gymnasium's
+    /// `reset(seed=None)`, or a list of seeds, as the Python bindings offer them).
+    ///
+    /// # Panics
+    /// If `seeds` does not hold one entry per env.
+    pub fn reset_each(&mut self, seeds: &[Option<u64>]) -> Result<(), VecEnvError> {
+        assert_eq!(seeds.len(), self.slots.len(), "one seed per env");
         self.broken = true;
         for (i, (slot, mut row)) in self.slots.iter_mut().zip(self.obs.rows_mut()).enumerate() {
             slot.env
-                .reset(Some(env_seed(seed, i)), &mut row)
+                .reset(seeds[i], &mut row)
                 .map_err(|source| VecEnvError::Reset { index: i, source })?;
             slot.ret = 0.0;
             slot.len = 0;

@@ -54,6 +54,12 @@ impl NavEnv {
 
     /// Write the current map with an agent's annotations (a replay) as PNG.
     pub fn save_map_with(&self, path: &Path, overlay: Option<&Overlay>) -> Result<(), NavError> {
+        save(self.map_image(overlay)?.save(path), path)
+    }
+
+    /// The current map (with trajectory and an agent's annotations, if any) as an image, e.g.
+    /// for gymnasium's `render()`.
+    pub fn map_image(&self, overlay: Option<&Overlay>) -> Result<RgbImage, NavError> {
         let (Some(w), Some(ep)) = (self.world(), self.episode()) else {
             return Err(NavError::InvalidScene(
                 "no episode to draw (reset first)".into(),
@@ -74,7 +80,7 @@ impl NavEnv {
             trajectory: &ep.trajectory,
             overlay,
         };
-        save(draw_map(&w.scene, &view, 40.0).save(path), path)
+        Ok(draw_map(&w.scene, &view, 40.0))
     }
 
     /// A point of the episode's start frame (where `pose` is measured) in world coordinates.
