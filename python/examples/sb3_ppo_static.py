@@ -2,7 +2,9 @@
 from the env's own episode metrics (``info["metrics"]["success"]``), on held-out test scenes.
 
     pip install stable-baselines3          # pulls torch
-    python python/examples/sb3_ppo_static.py --steps 150000
+    python python/examples/sb3_ppo_static.py --steps 150000 --minutes 12
+
+Training stops at ``--steps`` env steps or after ``--minutes`` of wall time, whichever comes first.
 
 SB3's NatureCNN needs images of at least 36x36, so a smaller CNN reads RGB-D here (RGB arrives
 scaled to [0, 1] by SB3, depth in metres is scaled by its range), beside the vector fields.
@@ -15,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
@@ -46,6 +49,17 @@ class NavExtractor(BaseFeaturesExtractor):
         return self.head(torch.cat([self.cnn(image), *vectors], dim=1))
 
 
+class WallClock(BaseCallback):
+    """Stops training after ``seconds`` of wall time."""
+
+    def __init__(self, seconds: float):
+        super().__init__()
+        self.deadline = time.time() + seconds
+
+    def _on_step(self) -> bool:
+        return time.time() < self.deadline
+
+
 def evaluate(model, episodes: int, seed: int) -> dict:
     """Greedy episodes on the test split; the means of the env's metrics."""
     env = gym.make("hwmrl/Nav-Static-v0", split="test", **ENV)
@@ -63,6 +77,7 @@ def evaluate(model, episodes: int, seed: int) -> dict:
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=150_000)
+    p.add_argument("--minutes", type=float, default=12.0)
     p.add_argument("--envs", type=int, default=8)
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=0)
@@ -73,12 +88,12 @@ def main():
                 learning_rate=2.5e-4, ent_coef=0.01, clip_range=0.2, seed=a.seed, device="cpu",
                 policy_kwargs={"features_extractor_class": NavExtractor}, verbose=0)
     start = time.time()
-    model.learn(total_timesteps=a.steps)
-    train_s = time.time() - start
+    model.learn(total_timesteps=a.steps, callback=WallClock(60 * a.minutes))
+    train_s, steps = time.time() - start, model.num_timesteps
     train_sr = float(np.mean(model.ep_success_buffer)) if model.ep_success_buffer else float("nan")
     result = evaluate(model, a.episodes, seed=1_000 + a.seed)
-    print(f"PPO (SB3) on hwmrl/Nav-Static-v0 at 32x32: {a.steps} env steps in {train_s / 60:.1f} min "
-          f"({a.steps / train_s:.0f} steps/s); SR over the last 100 training episodes "
+    print(f"PPO (SB3) on hwmrl/Nav-Static-v0 at 32x32: {steps} env steps in {train_s / 60:.1f} min "
+          f"({steps / train_s:.0f} steps/s); SR over the last 100 training episodes "
           f"{train_sr:.3f}")
     print(f"test split, {a.episodes} greedy episodes: SR {result['success']:.3f}, "
           f"SPL {result['spl']:.3f}, collision {result['collision']:.3f}")

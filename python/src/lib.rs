@@ -13,6 +13,10 @@ use std::sync::{Mutex, MutexGuard};
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 
+// Rust's allocations in this module (Python's own are unaffected), as in the `hwmrl` binary.
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 mod experiment;
 mod fields;
 mod reference;
