@@ -65,7 +65,11 @@ pub fn load(kind: &str, value: &str, sets: &[String]) -> PyResult<Loaded<Experim
             })?;
             config::load_str(origin, text, Path::new("configs/envs"), sets)
         }
-        _ => return Err(PyValueError::new_err(format!("unknown config kind `{kind}`"))),
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "unknown config kind `{kind}`"
+            )))
+        }
     }
     .map_err(value_error)?;
     // What `preflight::load` does after loading a file.

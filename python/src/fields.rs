@@ -39,7 +39,8 @@ impl Fields {
                 .fields
                 .iter()
                 .map(|spec| Field {
-                    decode: depth_range.filter(|_| spec.name == "depth" && spec.dtype == DType::U16),
+                    decode: depth_range
+                        .filter(|_| spec.name == "depth" && spec.dtype == DType::U16),
                     spec: spec.clone(),
                 })
                 .collect(),
@@ -66,7 +67,8 @@ impl Fields {
             shape.extend_from_slice(&field.spec.shape);
             let array = match (buf, field.decode) {
                 (Buffer::U16(v), Some((lo, hi))) => {
-                    let metres: Vec<f32> = v[range].iter().map(|&d| decode_depth(d, lo, hi)).collect();
+                    let metres: Vec<f32> =
+                        v[range].iter().map(|&d| decode_depth(d, lo, hi)).collect();
                     shaped(PyArray1::from_vec(py, metres), &shape)?
                 }
                 (Buffer::U8(v), _) => shaped(PyArray1::from_slice(py, &v[range]), &shape)?,

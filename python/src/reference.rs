@@ -28,11 +28,16 @@ pub fn reference_trajectory(
         .map_err(|e| experiment::nav_error(&loaded, e))?;
     let mut obs = ObsBatch::zeros(env.observation_space(), 1);
     let mut info = ObsBatch::zeros(env.info_space(), 1);
-    env.reset(Some(seed), &mut obs.row_mut(0)).map_err(runtime)?;
+    env.reset(Some(seed), &mut obs.row_mut(0))
+        .map_err(runtime)?;
     let mut events = vec![json!({ "reset": fields(env.observation_space(), &obs) })];
     for a in actions {
         let a = checked_action(a, num_actions(env.action_space()))?;
-        let step = env.step(Action::Discrete(a), &mut obs.row_mut(0), &mut info.row_mut(0));
+        let step = env.step(
+            Action::Discrete(a),
+            &mut obs.row_mut(0),
+            &mut info.row_mut(0),
+        );
         let metrics = step.done().then(|| {
             env.episode_metrics()
                 .into_iter()

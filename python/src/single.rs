@@ -9,8 +9,8 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::{experiment, runtime};
 use crate::fields::{checked_action, num_actions, Description, Fields, Rows};
+use crate::{experiment, runtime};
 
 struct Single {
     env: NavEnv,
@@ -74,9 +74,7 @@ impl NavCore {
         let mut s = self.lock()?;
         let s = &mut *s;
         s.ready = false;
-        s.env
-            .reset(seed, &mut s.obs.row_mut(0))
-            .map_err(runtime)?;
+        s.env.reset(seed, &mut s.obs.row_mut(0)).map_err(runtime)?;
         s.ready = true;
         s.obs_fields.arrays(py, &s.obs, Rows::One(0))
     }
@@ -106,11 +104,7 @@ impl NavCore {
 
     /// The top-down map of the current episode, `[H, W, 3]` u8.
     fn render<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let image = self
-            .lock()?
-            .env
-            .map_image(None)
-            .map_err(runtime)?;
+        let image = self.lock()?.env.map_image(None).map_err(runtime)?;
         let (w, h) = image.dimensions();
         let flat = PyArray1::from_vec(py, image.into_raw());
         Ok(flat.reshape([h as usize, w as usize, 3])?.into_any())

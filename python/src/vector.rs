@@ -11,8 +11,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::{experiment, runtime};
 use crate::fields::{checked_action, num_actions, Description, Fields, Rows};
+use crate::{experiment, runtime};
 
 struct Vector {
     venv: VecEnv,
@@ -48,8 +48,8 @@ impl VecCore {
         let loaded = experiment::load(kind, value, &sets)?;
         let cfg = experiment::nav_config(&loaded)?;
         let depth = float_depth.then_some((cfg.depth_min, cfg.depth_max));
-        let venv = make_vec_env(&loaded.config.env)
-            .map_err(|e| experiment::build_error(&loaded, e))?;
+        let venv =
+            make_vec_env(&loaded.config.env).map_err(|e| experiment::build_error(&loaded, e))?;
         Ok(VecCore(Mutex::new(Vector {
             obs_fields: Fields::new(venv.observation_space(), depth),
             info_fields: Fields::new(venv.info_space(), None),
