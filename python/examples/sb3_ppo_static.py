@@ -82,7 +82,9 @@ def main():
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args()
-    torch.set_num_threads(2)
+    # One thread: on a busy 2-core machine, OpenMP threads spin against each other (a policy
+    # forward pass of 8 observations took 119 ms with 2 threads, 3 ms with 1).
+    torch.set_num_threads(1)
     venv = make_vec_env("hwmrl/Nav-Static-v0", n_envs=a.envs, seed=a.seed, env_kwargs=ENV)
     model = PPO("MultiInputPolicy", venv, n_steps=128, batch_size=256, n_epochs=4,
                 learning_rate=2.5e-4, ent_coef=0.01, clip_range=0.2, seed=a.seed, device="cpu",

@@ -15,6 +15,10 @@ from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 
 import hwmrl  # noqa: E402
 
+# One torch thread: two spin against each other on a busy 2-core machine (40x slower).
+torch = pytest.importorskip("torch")
+torch.set_num_threads(1)
+
 # NatureCNN, SB3's image extractor, needs at least 36x36 images.
 SB3_SMALL = {"resolution": 36, "depth_dtype": "float32", "max_steps": 100}
 
