@@ -17,6 +17,9 @@ use pyo3::prelude::*;
 #[global_allocator]
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+/// mimalloc v3's `mi_option_purge_delay` (the sys crate names no constant for it).
+const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
+
 mod experiment;
 mod fields;
 mod reference;
@@ -42,6 +45,10 @@ fn runtime(e: impl std::fmt::Display) -> PyErr {
 
 #[pymodule]
 fn _hwmrl(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // As the `hwmrl` binary: keep freed pages instead of returning them to the kernel, which
+    // re-faults and zeroes them on the next step's allocations (src/main.rs measures it).
+    // SAFETY: sets a plain option, before this module's own threads exist.
+    unsafe { libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, -1) };
     m.add_class::<single::NavCore>()?;
     m.add_class::<vector::VecCore>()?;
     m.add_function(wrap_pyfunction!(env_seed, m)?)?;
