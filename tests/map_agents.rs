@@ -35,7 +35,7 @@ const SMALL: &[&str] = &[
     "env.nav.max_steps=40",
 ];
 
-fn with(args: &[&'static str]) -> Vec<&'static str> {
+fn with<'a>(args: &[&'a str]) -> Vec<&'a str> {
     args.iter().chain(SMALL).copied().collect()
 }
 
