@@ -35,8 +35,8 @@ const SMALL: &[&str] = &[
     "env.nav.max_steps=40",
 ];
 
-fn with(args: &[&'static str]) -> Vec<&'static str> {
-    args.iter().chain(SMALL).copied().collect()
+fn with<'a>(args: &[&'a str]) -> Vec<&'a str> {
+    args.iter().copied().chain(SMALL.iter().copied()).collect()
 }
 
 #[test]
@@ -146,11 +146,11 @@ fn replay(config: &str, out: &Path) -> Vec<serde_json::Value> {
     let said = ok(&with(&[
         "replay",
         "--config",
-        Box::leak(config.to_string().into_boxed_str()),
+        config,
         "--seed",
         "2",
         "--out",
-        Box::leak(out.display().to_string().into_boxed_str()),
+        out.to_str().unwrap(),
     ]));
     let steps: usize = said.split_whitespace().next().unwrap().parse().unwrap();
     let trace: Vec<serde_json::Value> = std::fs::read_to_string(out.join("trace.jsonl"))
