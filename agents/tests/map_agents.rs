@@ -20,8 +20,12 @@ fn two_rooms_env(privileged: bool, obstacles: ObstacleConfig) -> NavConfig {
         start: [1.5, 1.0, 0.0],
         goal: [4.5, 1.0],
     });
+    // One file per call: the tests run on parallel threads, and a file rewritten while
+    // another test reads it reads as empty.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
     let path = std::env::temp_dir().join(format!(
-        "hwmrl-map-agents-{}-{privileged}.json",
+        "hwmrl-map-agents-{}-{call}.json",
         std::process::id()
     ));
     scene.save(&path).expect("scene saved");
