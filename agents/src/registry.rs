@@ -13,8 +13,8 @@ use crate::mlp::{MlpAgent, MlpConfig};
 use crate::oracle::{OracleAgent, OracleConfig, OracleError};
 use crate::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use crate::prior::ActionPrior;
-use crate::single_wm::{SingleWmAgent, SingleWmConfig, SingleWmError};
 use crate::semantic_map::{SemanticMapAgent, SemanticMapConfig};
+use crate::single_wm::{SingleWmAgent, SingleWmConfig, SingleWmError};
 use crate::spaces::Spaces;
 
 /// The `agent:` section of a config: `name` picks the agent, the other keys configure it.

@@ -107,21 +107,28 @@ fn a_wall_in_front_lands_in_the_right_cells_and_the_floor_before_it_is_free() {
             "no wall cell near (3, {y})"
         );
     }
-    // The floor between is seen free from the bottom row's floor distance on: none of it
-    // occupied, and nearly all of it crossed by a ray (32 columns leave gaps of a cell
-    // between their ground lines beyond about 1.6 m).
-    let (mut seen, mut total) = (0, 0);
+    // The floor between is never occupied. Up to 1.6 m the 32 columns' ground lines lie less
+    // than a cell apart (x / 16 m at x m, 90° hfov), so every cell there is seen free; beyond,
+    // gaps of a cell open between them and most, not all, cells are crossed.
+    let (mut seen_far, mut far) = (0, 0);
     for x in 10..28 {
         for y in -3..=3 {
             let c = m
                 .cell_of(Vec2::new(x as f32 * 0.1 + 0.05, y as f32 * 0.1 + 0.05))
                 .unwrap();
             assert!(!m.is_occupied(c), "cell ({x}, {y}) occupied");
-            seen += m.is_explored(c) as usize;
-            total += 1;
+            if x < 16 {
+                assert!(m.is_explored(c), "cell ({x}, {y}) not seen free");
+            } else {
+                seen_far += m.is_explored(c) as usize;
+                far += 1;
+            }
         }
     }
-    assert!(seen as f64 >= 0.9 * total as f64, "{seen} of {total} seen free");
+    assert!(
+        seen_far as f64 >= 0.75 * far as f64,
+        "{seen_far} of {far} seen free beyond 1.6 m"
+    );
     // Nothing behind the wall is seen.
     assert!((0..m.len() as u32).all(|c| !m.is_explored(c) || m.center(c).x <= 3.0 + CELL));
 }

@@ -21,7 +21,12 @@ pub fn workspace() -> PathBuf {
 /// `configs/envs/`, the ablations and the baselines (the other folders hold parts to include).
 pub fn shipped_configs() -> Vec<PathBuf> {
     let mut paths = Vec::new();
-    for dir in ["configs", "configs/envs", "configs/ablations", "configs/baselines"] {
+    for dir in [
+        "configs",
+        "configs/envs",
+        "configs/ablations",
+        "configs/baselines",
+    ] {
         for entry in std::fs::read_dir(workspace().join(dir)).expect("configs folder") {
             let path = entry.expect("configs entry").path();
             if path.extension().is_some_and(|e| e == "yaml") {
