@@ -134,7 +134,7 @@ mod tests {
             let row = peds
                 .chunks_exact(5)
                 .take(n)
-                .find(|r| r[0] == p.disc.pos.x)
+                .find(|r| r[0] == p.disc.pos.x && r[1] == p.disc.pos.y)
                 .unwrap();
             assert_eq!(
                 row,
