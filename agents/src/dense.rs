@@ -45,7 +45,7 @@ impl DenseOps for Flex {
 /// out = a·b (`accumulate`: out += a·b) for 2-D f32 tensors, strided views included; `out` is
 /// row-major. gemm as flex calls it, but into a buffer of our own: flex zeroes each op's
 /// output and then copies it once more to align it.
-fn matmul(out: &mut [f32], accumulate: bool, a: &FlexTensor, b: &FlexTensor) {
+pub(crate) fn matmul(out: &mut [f32], accumulate: bool, a: &FlexTensor, b: &FlexTensor) {
     let view = |t: &FlexTensor| {
         assert_eq!(t.dtype(), DType::F32, "dense: f32 only");
         let (l, s) = (t.layout(), t.layout().strides());
@@ -92,7 +92,7 @@ fn matmul(out: &mut [f32], accumulate: bool, a: &FlexTensor, b: &FlexTensor) {
 }
 
 /// a·b as a new tensor.
-fn product(a: &FlexTensor, b: &FlexTensor) -> FlexTensor {
+pub(crate) fn product(a: &FlexTensor, b: &FlexTensor) -> FlexTensor {
     let (m, n) = (a.layout().shape()[0], b.layout().shape()[1]);
     let mut out = vec![0.0f32; m * n];
     matmul(&mut out, false, a, b);

@@ -12,7 +12,8 @@ use burn::tensor::activation::relu;
 use hwmrl_envs::{ObsBatch, ObsSpace};
 use serde::{Deserialize, Serialize};
 
-use crate::activation::tanh;
+use crate::activation::{tanh, Nonlinearity};
+use crate::conv::conv_layer;
 use crate::gru::GruCell;
 use crate::init::{linear, HIDDEN_GAIN};
 use crate::mlp::MAX_WIDTH;
@@ -206,9 +207,10 @@ impl BasicBlock {
     }
 
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let y = self.conv2.forward(relu(self.conv1.forward(x.clone())));
+        let y = conv_layer(&self.conv1, x.clone(), Nonlinearity::Relu);
+        let y = conv_layer(&self.conv2, y, Nonlinearity::Identity);
         let s = match &self.skip {
-            Some(c) => c.forward(x),
+            Some(c) => conv_layer(c, x, Nonlinearity::Identity),
             None => x,
         };
         relu(y + s)
@@ -257,7 +259,7 @@ impl Cnn {
 
     fn forward(&self, mut x: Tensor<4>) -> Tensor<2> {
         for c in &self.convs {
-            x = relu(c.forward(x));
+            x = conv_layer(c, x, Nonlinearity::Relu);
         }
         for b in &self.blocks {
             x = b.forward(x);

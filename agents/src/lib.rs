@@ -6,6 +6,7 @@
 
 pub mod activation;
 pub mod agent;
+pub mod conv;
 pub mod dense;
 pub mod distribution;
 pub mod encoder;

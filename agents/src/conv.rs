@@ -1,0 +1,401 @@
+//! A 2-D convolution with its bias and activation, y = act(conv(x, W) + b), as one autodiff op:
+//! im2col and one matrix product forward, two products and a col2im backward.
+//!
+//! Why hand-written: at the encoder's shapes (4 → 16 → 32 → 32 channels, 3×3 / 2, 32² px,
+//! batches of 16 envs in a rollout and 256 rows in an update) flex's convolution spent most of
+//! a training step outside arithmetic: its small-channel path (the RGB-D layer) walks each
+//! input plane once per output channel, strided, and its im2col path converts every input to
+//! NHWC, zeroes its outputs and records bias and activation as separate ops. Here each layer is
+//! one im2col pass, one `gemm` call (the crate flex itself uses) and the activation in place.
+//! The layout stays NCHW, so parameters and checkpoints are those of burn's `Conv2d`.
+
+use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::autodiff::Autodiff;
+use burn::backend::flex::FlexTensor;
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{backend_extension, Backend, Dispatch, Flex};
+use burn::nn::conv::Conv2d;
+use burn::nn::PaddingConfig2d;
+use burn::prelude::*;
+use burn::tensor::DType;
+
+use crate::activation::{owned, Nonlinearity};
+use crate::dense::{matmul, product};
+
+/// Stride and (symmetric) zero padding of a square-kernel convolution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Window {
+    pub stride: usize,
+    pub pad: usize,
+}
+
+/// Every size of one convolution, read off its input and weight shapes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Shape {
+    batch: usize,
+    c_in: usize,
+    h: usize,
+    w: usize,
+    c_out: usize,
+    k: usize,
+    oh: usize,
+    ow: usize,
+    win: Window,
+}
+
+impl Shape {
+    fn of(x: &FlexTensor, weight: &FlexTensor, win: Window) -> Self {
+        let (xs, ws) = (x.layout().shape(), weight.layout().shape());
+        assert!(xs.len() == 4 && ws.len() == 4, "conv: 4-D input and weight");
+        assert!(
+            ws[1] == xs[1] && ws[2] == ws[3],
+            "conv: [c_out, c_in, k, k] weight"
+        );
+        let k = ws[2];
+        let side = |s: usize| (s + 2 * win.pad - k) / win.stride + 1;
+        assert!(
+            xs[2] + 2 * win.pad >= k && xs[3] + 2 * win.pad >= k,
+            "conv: kernel too large"
+        );
+        Self {
+            batch: xs[0],
+            c_in: xs[1],
+            h: xs[2],
+            w: xs[3],
+            c_out: ws[0],
+            k,
+            oh: side(xs[2]),
+            ow: side(xs[3]),
+            win,
+        }
+    }
+
+    /// Output positions per image.
+    fn positions(&self) -> usize {
+        self.oh * self.ow
+    }
+
+    /// Length of one im2col row: c_in · k · k.
+    fn patch(&self) -> usize {
+        self.c_in * self.k * self.k
+    }
+
+    fn rows(&self) -> usize {
+        self.batch * self.positions()
+    }
+
+    /// The outputs `o` along a side of length `n` whose input `o·stride + j − pad` is inside
+    /// it, for kernel offset `j`: a range `lo..hi` and the input coordinate at `lo`.
+    fn valid(&self, j: usize, n: usize, outputs: usize) -> (usize, usize, usize) {
+        let (s, pad) = (self.win.stride, self.win.pad);
+        let lo = pad.saturating_sub(j).div_ceil(s);
+        let hi = (n + pad).saturating_sub(j).div_ceil(s).min(outputs);
+        (lo, hi.max(lo), (lo * s + j).saturating_sub(pad))
+    }
+
+    /// Calls `f(col, src, n)` for each run of the transposed im2col matrix [patch, rows]: `n`
+    /// entries from `col` on, contiguous, read from the NCHW input at `src`, `src + stride`, …
+    /// (zero padding is the entries no run covers). Rows are output positions (b, oy, ox).
+    fn for_each_run(&self, mut f: impl FnMut(usize, usize, usize)) {
+        let (plane, rows) = (self.h * self.w, self.rows());
+        let cols: Vec<_> = (0..self.k)
+            .map(|kx| self.valid(kx, self.w, self.ow))
+            .collect();
+        for b in 0..self.batch {
+            for ci in 0..self.c_in {
+                let base = (b * self.c_in + ci) * plane;
+                for ky in 0..self.k {
+                    let (y_lo, y_hi, iy_lo) = self.valid(ky, self.h, self.oh);
+                    for (kx, &(x_lo, x_hi, ix_lo)) in cols.iter().enumerate() {
+                        let at = ((ci * self.k + ky) * self.k + kx) * rows;
+                        for oy in y_lo..y_hi {
+                            let iy = iy_lo + (oy - y_lo) * self.win.stride;
+                            let row = (b * self.oh + oy) * self.ow + x_lo;
+                            f(at + row, base + iy * self.w + ix_lo, x_hi - x_lo);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The transposed im2col matrix [patch, rows] of an NCHW input.
+    fn im2col(&self, x: &[f32]) -> Vec<f32> {
+        let mut col = vec![0.0f32; self.patch() * self.rows()];
+        let s = self.win.stride;
+        self.for_each_run(|at, src, n| {
+            let from = x[src..].iter().step_by(s);
+            col[at..at + n]
+                .iter_mut()
+                .zip(from)
+                .for_each(|(c, &v)| *c = v);
+        });
+        col
+    }
+
+    /// The NCHW gradient of the input from that of its transposed im2col matrix (overlapping
+    /// windows add).
+    fn col2im(&self, col: &[f32]) -> Vec<f32> {
+        let mut x = vec![0.0f32; self.batch * self.c_in * self.h * self.w];
+        let s = self.win.stride;
+        self.for_each_run(|at, dst, n| {
+            let to = x[dst..].iter_mut().step_by(s);
+            to.zip(&col[at..at + n]).for_each(|(v, &c)| *v += c);
+        });
+        x
+    }
+
+    /// Swaps the two outer axes of `[a, b, positions]` values (each run of `positions` stays
+    /// contiguous): [c_out, batch, P] ↔ [batch, c_out, P].
+    fn swap_outer(&self, values: &[f32], a: usize, b: usize) -> Vec<f32> {
+        let p = self.positions();
+        let mut out = vec![0.0f32; values.len()];
+        for (i, run) in values.chunks(p).enumerate() {
+            let (ia, ib) = (i / b, i % b);
+            out[(ib * a + ia) * p..][..p].copy_from_slice(run);
+        }
+        out
+    }
+}
+
+fn tensor(values: Vec<f32>, shape: impl Into<Vec<usize>>) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(values, shape.into()))
+}
+
+/// The weight [c_out, c_in, k, k] as the matrix [c_out, patch] (a view when contiguous).
+fn weight_matrix(weight: &FlexTensor, s: &Shape) -> FlexTensor {
+    weight.to_contiguous().reshape([s.c_out, s.patch()].into())
+}
+
+/// The forward pass; also returns the transposed im2col matrix the backward needs.
+fn forward(
+    x: &FlexTensor,
+    weight: &FlexTensor,
+    bias: &FlexTensor,
+    win: Window,
+    act: Nonlinearity,
+) -> (FlexTensor, FlexTensor, Shape) {
+    assert_eq!(x.dtype(), DType::F32, "conv: f32 only");
+    let s = Shape::of(x, weight, win);
+    let col = tensor(s.im2col(x.to_contiguous().storage()), [s.patch(), s.rows()]);
+    // z = W·col + b as [c_out, rows]: one product for the whole batch.
+    let bias = bias.to_contiguous();
+    let mut z: Vec<f32> = (bias.storage::<f32>().iter())
+        .flat_map(|&b| std::iter::repeat_n(b, s.rows()))
+        .collect();
+    matmul(&mut z, true, &weight_matrix(weight, &s), &col);
+    act.apply(&mut z);
+    let y = s.swap_outer(&z, s.c_out, s.batch);
+    (tensor(y, [s.batch, s.c_out, s.oh, s.ow]), col, s)
+}
+
+#[backend_extension(Flex, Autodiff)]
+pub trait ConvOps: Backend {
+    /// act(conv(x, W) + b) for x [batch, c_in, h, w], W [c_out, c_in, k, k], b [c_out].
+    fn conv2d_act(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        win: Window,
+        act: Nonlinearity,
+    ) -> FloatTensor<Self>;
+}
+
+impl ConvOps for Flex {
+    fn conv2d_act(
+        x: FlexTensor,
+        weight: FlexTensor,
+        bias: FlexTensor,
+        win: Window,
+        act: Nonlinearity,
+    ) -> FlexTensor {
+        forward(&x, &weight, &bias, win, act).0
+    }
+}
+
+#[derive(Debug)]
+struct ConvBackward {
+    act: Nonlinearity,
+    shape: Shape,
+}
+
+impl Backward<Flex, 3> for ConvBackward {
+    /// The transposed im2col matrix, W and the output y.
+    type State = (FlexTensor, FlexTensor, FlexTensor);
+
+    fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let [node_x, node_w, node_b] = ops.parents;
+        let (col, weight, y) = ops.state;
+        let s = self.shape;
+        let mut gy = owned(grads.consume::<Flex>(&ops.node));
+        self.act.slope(gy.storage_mut::<f32>(), y.storage::<f32>());
+        // The output's gradient as [c_out, rows], the layout of the forward's product.
+        let gz = s.swap_outer(gy.storage::<f32>(), s.batch, s.c_out);
+        if let Some(node) = node_b {
+            let sum = gz.chunks(s.rows()).map(|row| row.iter().sum()).collect();
+            grads.register::<Flex>(node.id, tensor(sum, [s.c_out]));
+        }
+        let gz = tensor(gz, [s.c_out, s.rows()]);
+        if let Some(node) = node_w {
+            let gw = product(&gz, &col.transpose(0, 1));
+            grads.register::<Flex>(node.id, gw.reshape([s.c_out, s.c_in, s.k, s.k].into()));
+        }
+        if let Some(node) = node_x {
+            let gcol = product(&weight_matrix(&weight, &s).transpose(0, 1), &gz);
+            let gx = s.col2im(gcol.storage::<f32>());
+            grads.register::<Flex>(node.id, tensor(gx, [s.batch, s.c_in, s.h, s.w]));
+        }
+    }
+}
+
+impl<C: CheckpointStrategy> ConvOps for Autodiff<Flex, C> {
+    fn conv2d_act(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        bias: FloatTensor<Self>,
+        win: Window,
+        act: Nonlinearity,
+    ) -> FloatTensor<Self> {
+        let nodes = [x.node(), weight.node(), bias.node()];
+        let (xp, wp, bp) = (x.primitive(), weight.primitive(), bias.primitive());
+        let (y, col, shape) = forward(xp, wp, bp, win, act);
+        match (ConvBackward { act, shape })
+            .prepare::<C>(nodes)
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => prep.finish((col, wp.clone(), y.clone()), y),
+            OpsKind::UnTracked(prep) => prep.finish(y),
+        }
+    }
+}
+
+/// act(conv(x, W) + b) for x [batch, c_in, h, w], W [c_out, c_in, k, k], b [c_out].
+pub fn conv2d_act(
+    x: Tensor<4>,
+    weight: Tensor<4>,
+    bias: Tensor<1>,
+    win: Window,
+    act: Nonlinearity,
+) -> Tensor<4> {
+    Tensor::from_dispatch(<Dispatch as ConvOps>::conv2d_act(
+        x.into_dispatch(),
+        weight.into_dispatch(),
+        bias.into_dispatch(),
+        win,
+        act,
+    ))
+}
+
+/// `layer` followed by `act`. The layer is one the agents build: a square kernel and stride,
+/// symmetric explicit (or no) padding, a bias, no dilation or groups.
+pub fn conv_layer(layer: &Conv2d, x: Tensor<4>, act: Nonlinearity) -> Tensor<4> {
+    let pad = match layer.padding {
+        PaddingConfig2d::Valid => 0,
+        PaddingConfig2d::Explicit(t, l, b, r) if t == l && t == b && t == r => t,
+        ref p => panic!("conv_layer: padding {p:?} is not symmetric"),
+    };
+    assert!(
+        layer.stride[0] == layer.stride[1] && layer.dilation == [1, 1] && layer.groups == 1,
+        "conv_layer: square stride, no dilation or groups"
+    );
+    let bias = layer.bias.as_ref().expect("conv layers have biases");
+    let win = Window {
+        stride: layer.stride[0],
+        pad,
+    };
+    conv2d_act(x, layer.weight.val(), bias.val(), win, act)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::nn::conv::Conv2dConfig;
+    use burn::tensor::activation::relu;
+    use burn::tensor::Tolerance;
+
+    fn values(shape: [usize; 4], k: f32, device: &Device) -> Tensor<4> {
+        let n = shape.iter().product();
+        let v = (0..n).map(|i| (i as f32 * k).sin() * 1.5).collect();
+        Tensor::from_data(TensorData::new(v, shape), device)
+    }
+
+    fn close<const D: usize>(a: Tensor<D>, b: Tensor<D>) {
+        a.to_data()
+            .assert_approx_eq::<f32>(&b.to_data(), Tolerance::absolute(1e-4));
+    }
+
+    /// burn's own convolution, bias and activation.
+    fn reference(layer: &Conv2d, x: Tensor<4>, act: Nonlinearity) -> Tensor<4> {
+        let y = layer.forward(x);
+        match act {
+            Nonlinearity::Relu => relu(y),
+            _ => y,
+        }
+    }
+
+    #[test]
+    fn value_and_gradients_match_burns_conv2d() {
+        let device = Device::flex().autodiff();
+        // (c_in, c_out, kernel, stride, pad, side): the encoder's layers, a stem and a skip.
+        let cases = [
+            (4, 16, 3, 2, 1, 9),
+            (16, 32, 3, 2, 1, 8),
+            (3, 5, 3, 1, 1, 6),
+            (2, 6, 7, 2, 3, 11),
+            (6, 4, 1, 2, 0, 7),
+            (2, 3, 3, 1, 0, 5),
+        ];
+        for (c_in, c_out, k, stride, pad, side) in cases {
+            let mut layer = Conv2dConfig::new([c_in, c_out], [k, k])
+                .with_stride([stride, stride])
+                .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
+                .init(&device);
+            layer.weight = layer
+                .weight
+                .map(|_| values([c_out, c_in, k, k], 0.37, &device).require_grad());
+            let x = values([3, c_in, side, side], 0.71, &device);
+            let out = reference(&layer, x.clone(), Nonlinearity::Identity).dims();
+            // The loss weights each output differently, so every gradient entry is checked.
+            let c = values(out, 0.13, &device);
+            for act in [Nonlinearity::Identity, Nonlinearity::Relu] {
+                let (x1, x2) = (x.clone().require_grad(), x.clone().require_grad());
+                let ours = conv_layer(&layer, x1.clone(), act);
+                let theirs = reference(&layer, x2.clone(), act);
+                close(ours.clone(), theirs.clone());
+                let g1 = (ours * c.clone()).sum().backward();
+                let g2 = (theirs * c.clone()).sum().backward();
+                close(x1.grad(&g1).unwrap(), x2.grad(&g2).unwrap());
+                let w = layer.weight.val();
+                close(w.grad(&g1).unwrap(), w.grad(&g2).unwrap());
+                let b = layer.bias.as_ref().unwrap().val();
+                close(b.grad(&g1).unwrap(), b.grad(&g2).unwrap());
+                assert!(w.grad(&g1).unwrap().abs().sum().into_scalar::<f32>() > 0.1);
+            }
+        }
+    }
+
+    #[test]
+    fn runs_without_autodiff_and_without_an_input_gradient() {
+        let layer = |device: &Device| {
+            Conv2dConfig::new([4, 8], [3, 3])
+                .with_stride([2, 2])
+                .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+                .init(device)
+        };
+        let device = Device::flex();
+        let (plain, x) = (layer(&device), values([2, 4, 10, 10], 0.3, &device));
+        close(
+            conv_layer(&plain, x.clone(), Nonlinearity::Relu),
+            reference(&plain, x, Nonlinearity::Relu),
+        );
+        // An observation is no leaf: only the parameters get gradients.
+        let device = Device::flex().autodiff();
+        let layer = layer(&device);
+        let x = values([2, 4, 10, 10], 0.3, &device);
+        let g = conv_layer(&layer, x, Nonlinearity::Relu).sum().backward();
+        assert!(layer.weight.val().grad(&g).is_some());
+    }
+}
