@@ -366,6 +366,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
         let mut diagnostics: BTreeMap<String, (f64, usize)> = BTreeMap::new();
         let mut scalars = BTreeMap::new();
         let mut action_counts = Vec::new();
+        let mut env_time = std::time::Duration::ZERO;
         for _ in 0..cfg.n_steps {
             let starts = std::mem::take(&mut self.state.episode_start);
             let act = policy.act(
@@ -389,7 +390,9 @@ impl<'a, A: Agent> Trainer<'a, A> {
             }
             // The envs overwrite their observation buffer: keep the one acted on.
             let obs = self.venv.obs().clone();
+            let env_start = Instant::now();
             self.venv.step(&act.env_actions)?;
+            env_time += env_start.elapsed();
             policy.observe(self.venv.info(), &mut self.memory);
             rollout.push(obs, starts, act, self.venv.info(), self.venv.rewards());
 
@@ -420,6 +423,8 @@ impl<'a, A: Agent> Trainer<'a, A> {
         for (k, (sum, count)) in diagnostics {
             scalars.insert(format!("rollout/{k}"), sum / count.max(1) as f64);
         }
+        // Of the rollout's wall time, the envs' share (the rest is mostly the agent's act).
+        scalars.insert("time/env_s".into(), env_time.as_secs_f64());
         Ok((rollout, scalars, action_counts))
     }
 
