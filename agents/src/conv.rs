@@ -21,8 +21,13 @@ use burn::nn::PaddingConfig2d;
 use burn::prelude::*;
 use burn::tensor::DType;
 
+use rayon::prelude::*;
+
 use crate::activation::{owned, Nonlinearity};
 use crate::dense::{matmul, product};
+
+/// im2col and col2im values per parallel task: below this a layer's copy stays on one thread.
+const TASK_VALUES: usize = 1 << 15;
 
 /// Stride and (symmetric) zero padding of a square-kernel convolution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -95,55 +100,63 @@ impl Shape {
         (lo, hi.max(lo), (lo * s + j).saturating_sub(pad))
     }
 
-    /// Calls `f(col, src, n)` for each run of the transposed im2col matrix [patch, rows]: `n`
-    /// entries from `col` on, contiguous, read from the NCHW input at `src`, `src + stride`, …
-    /// (zero padding is the entries no run covers). Rows are output positions (b, oy, ox).
-    fn for_each_run(&self, mut f: impl FnMut(usize, usize, usize)) {
-        let (plane, rows) = (self.h * self.w, self.rows());
-        let cols: Vec<_> = (0..self.k)
-            .map(|kx| self.valid(kx, self.w, self.ow))
-            .collect();
-        for b in 0..self.batch {
-            for ci in 0..self.c_in {
-                let base = (b * self.c_in + ci) * plane;
-                for ky in 0..self.k {
-                    let (y_lo, y_hi, iy_lo) = self.valid(ky, self.h, self.oh);
-                    for (kx, &(x_lo, x_hi, ix_lo)) in cols.iter().enumerate() {
-                        let at = ((ci * self.k + ky) * self.k + kx) * rows;
-                        for oy in y_lo..y_hi {
-                            let iy = iy_lo + (oy - y_lo) * self.win.stride;
-                            let row = (b * self.oh + oy) * self.ow + x_lo;
-                            f(at + row, base + iy * self.w + ix_lo, x_hi - x_lo);
-                        }
-                    }
-                }
-            }
+    /// Values of one image's input [c_in, h, w].
+    fn image(&self) -> usize {
+        self.c_in * self.h * self.w
+    }
+
+    /// Calls `f(at, src, n)` for each run of image `b` in row `p` of the transposed im2col
+    /// matrix [patch, rows] (rows are output positions (b, oy, ox)): `n` entries from `at` on,
+    /// contiguous, read from the image's input at `src`, `src + stride`, … Zero padding is the
+    /// entries no run covers.
+    fn runs(&self, b: usize, p: usize, mut f: impl FnMut(usize, usize, usize)) {
+        let (ci, ky, kx) = (p / (self.k * self.k), p / self.k % self.k, p % self.k);
+        let (y_lo, y_hi, iy_lo) = self.valid(ky, self.h, self.oh);
+        let (x_lo, x_hi, ix_lo) = self.valid(kx, self.w, self.ow);
+        for oy in y_lo..y_hi {
+            let iy = iy_lo + (oy - y_lo) * self.win.stride;
+            let at = (b * self.oh + oy) * self.ow + x_lo;
+            f(at, (ci * self.h + iy) * self.w + ix_lo, x_hi - x_lo);
         }
     }
 
-    /// The transposed im2col matrix [patch, rows] of an NCHW input.
+    /// The transposed im2col matrix [patch, rows] of an NCHW input, a row per task.
     fn im2col(&self, x: &[f32]) -> Vec<f32> {
-        let mut col = vec![0.0f32; self.patch() * self.rows()];
-        let s = self.win.stride;
-        self.for_each_run(|at, src, n| {
-            let from = x[src..].iter().step_by(s);
-            col[at..at + n]
-                .iter_mut()
-                .zip(from)
-                .for_each(|(c, &v)| *c = v);
-        });
+        let (rows, s) = (self.rows(), self.win.stride);
+        let mut col = vec![0.0f32; self.patch() * rows];
+        col.par_chunks_mut(rows)
+            .with_min_len(TASK_VALUES.div_ceil(rows))
+            .enumerate()
+            .for_each(|(p, row)| {
+                for (b, image) in x.chunks(self.image()).enumerate() {
+                    self.runs(b, p, |at, src, n| {
+                        let from = image[src..].iter().step_by(s);
+                        row[at..at + n]
+                            .iter_mut()
+                            .zip(from)
+                            .for_each(|(c, &v)| *c = v);
+                    });
+                }
+            });
         col
     }
 
     /// The NCHW gradient of the input from that of its transposed im2col matrix (overlapping
-    /// windows add).
+    /// windows add), an image per task.
     fn col2im(&self, col: &[f32]) -> Vec<f32> {
-        let mut x = vec![0.0f32; self.batch * self.c_in * self.h * self.w];
-        let s = self.win.stride;
-        self.for_each_run(|at, dst, n| {
-            let to = x[dst..].iter_mut().step_by(s);
-            to.zip(&col[at..at + n]).for_each(|(v, &c)| *v += c);
-        });
+        let (rows, s) = (self.rows(), self.win.stride);
+        let mut x = vec![0.0f32; self.batch * self.image()];
+        x.par_chunks_mut(self.image())
+            .with_min_len(TASK_VALUES.div_ceil(self.patch() * self.positions()))
+            .enumerate()
+            .for_each(|(b, image)| {
+                for (p, row) in col.chunks(rows).enumerate() {
+                    self.runs(b, p, |at, dst, n| {
+                        let to = image[dst..].iter_mut().step_by(s);
+                        to.zip(&row[at..at + n]).for_each(|(v, &c)| *v += c);
+                    });
+                }
+            });
         x
     }
 
@@ -322,9 +335,10 @@ mod tests {
         Tensor::from_data(TensorData::new(v, shape), device)
     }
 
+    /// Equal but for summation order: the weight gradient of the large case sums 10,240 rows.
     fn close<const D: usize>(a: Tensor<D>, b: Tensor<D>) {
         a.to_data()
-            .assert_approx_eq::<f32>(&b.to_data(), Tolerance::absolute(1e-4));
+            .assert_approx_eq::<f32>(&b.to_data(), Tolerance::rel_abs(1e-4, 5e-4));
     }
 
     /// burn's own convolution, bias and activation.
@@ -339,16 +353,17 @@ mod tests {
     #[test]
     fn value_and_gradients_match_burns_conv2d() {
         let device = Device::flex().autodiff();
-        // (c_in, c_out, kernel, stride, pad, side): the encoder's layers, a stem and a skip.
+        // (batch, c_in, c_out, kernel, stride, pad, side): the encoder's layers (the first at a
+        // size whose im2col and col2im split into parallel tasks), a stem and a skip.
         let cases = [
-            (4, 16, 3, 2, 1, 9),
-            (16, 32, 3, 2, 1, 8),
-            (3, 5, 3, 1, 1, 6),
-            (2, 6, 7, 2, 3, 11),
-            (6, 4, 1, 2, 0, 7),
-            (2, 3, 3, 1, 0, 5),
+            (40, 4, 16, 3, 2, 1, 32),
+            (3, 16, 32, 3, 2, 1, 8),
+            (3, 3, 5, 3, 1, 1, 6),
+            (3, 2, 6, 7, 2, 3, 11),
+            (3, 6, 4, 1, 2, 0, 7),
+            (3, 2, 3, 3, 1, 0, 5),
         ];
-        for (c_in, c_out, k, stride, pad, side) in cases {
+        for (batch, c_in, c_out, k, stride, pad, side) in cases {
             let mut layer = Conv2dConfig::new([c_in, c_out], [k, k])
                 .with_stride([stride, stride])
                 .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
@@ -356,7 +371,7 @@ mod tests {
             layer.weight = layer
                 .weight
                 .map(|_| values([c_out, c_in, k, k], 0.37, &device).require_grad());
-            let x = values([3, c_in, side, side], 0.71, &device);
+            let x = values([batch, c_in, side, side], 0.71, &device);
             let out = reference(&layer, x.clone(), Nonlinearity::Identity).dims();
             // The loss weights each output differently, so every gradient entry is checked.
             let c = values(out, 0.13, &device);
