@@ -24,7 +24,9 @@ from torch import nn
 
 import hwmrl
 
-ENV = {"resolution": 32, "depth_dtype": "float32"}
+# The reward ppo_nav.yaml trains on: a STOP away from the goal costs 1.0, without which PPO
+# (SB3's as well as ours) learns to stop at once.
+ENV = {"resolution": 32, "depth_dtype": "float32", "reward__failed_stop_penalty": 1.0}
 
 
 class NavExtractor(BaseFeaturesExtractor):
