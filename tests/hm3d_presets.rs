@@ -7,7 +7,6 @@
 mod common;
 
 use hwmrl::config::{load, EnvConfig, Experiment, Loaded};
-use hwmrl::envs::nav::planner::reachable_many;
 use hwmrl::envs::nav::scene::{Family, Split};
 use hwmrl::envs::nav::{NavConfig, NavEnv};
 use hwmrl::envs::{Env, ObsBatch};
@@ -21,7 +20,7 @@ fn preset(name: &str) -> NavConfig {
     }
 }
 
-/// Reset `episodes` times from `seed` and check each episode's goal is reachable.
+/// Reset from each seed and check that each of two episodes per scene is solvable.
 fn assert_solvable(mut c: NavConfig, what: &str, seeds: std::ops::Range<u64>) {
     c.resolution = 16;
     c.episodes_per_scene = 2;
@@ -31,23 +30,7 @@ fn assert_solvable(mut c: NavConfig, what: &str, seeds: std::ops::Range<u64>) {
         env.try_reset(Some(seed), &mut obs.row_mut(0))
             .unwrap_or_else(|e| panic!("{what} {seed}: {e}"));
         for _ in 0..2 {
-            let ep = env.episode().unwrap();
-            let w = env.world().unwrap();
-            let g = ep.spec.field.at(&w.grid, ep.spec.start);
-            assert!(
-                g.is_finite() && g >= c.geodesic_min - 0.1 && g <= c.geodesic_max + 0.2,
-                "{what} {seed}: geodesic {g}"
-            );
-            let mut reached = [0.0];
-            reachable_many(
-                &w.grid,
-                ep.spec.start,
-                &[ep.spec.goal],
-                g + 0.5,
-                false,
-                &mut reached,
-            );
-            assert_eq!(reached, [1.0], "{what} {seed}: goal unreachable");
+            assert_eq!(env.episode_problem(), None, "{what} {seed}");
             env.try_reset(None, &mut obs.row_mut(0)).unwrap();
         }
     }

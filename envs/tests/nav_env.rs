@@ -1,7 +1,6 @@
 //! The navigation env through the public API: spaces, episodes, determinism over thread
 //! counts, success / failure, curriculum changes.
 
-use hwmrl_envs::nav::planner::reachable_many;
 use hwmrl_envs::nav::scene::Family;
 use hwmrl_envs::nav::{NavConfig, NavEnv, ObstacleConfig, ObstaclePreset};
 use hwmrl_envs::{Action, Actions, Buffer, DType, Env, ObsBatch, VecEnv};
@@ -67,23 +66,7 @@ fn every_sampled_episode_is_reachable_within_range() {
         for seed in 0..15 {
             env.try_reset(Some(seed), &mut obs.row_mut(0)).unwrap();
             for _ in 0..2 {
-                let ep = env.episode().unwrap();
-                let w = env.world().unwrap();
-                let g = ep.spec.field.at(&w.grid, ep.spec.start);
-                assert!(
-                    g.is_finite() && g >= c.geodesic_min - 0.1 && g <= c.geodesic_max + 0.2,
-                    "{family:?} {seed}: {g}"
-                );
-                let mut reached = [0.0];
-                reachable_many(
-                    &w.grid,
-                    ep.spec.start,
-                    &[ep.spec.goal],
-                    g + 0.5,
-                    false,
-                    &mut reached,
-                );
-                assert_eq!(reached, [1.0], "{family:?} {seed}");
+                assert_eq!(env.episode_problem(), None, "{family:?} {seed}");
                 env.try_reset(None, &mut obs.row_mut(0)).unwrap();
             }
         }

@@ -9,6 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use super::config::NavConfig;
 use super::error::NavError;
 use super::geom::{from_heading, Vec2};
+use super::planner::reachable_many;
 use super::render::{draw_map, MapView, Overlay};
 use super::scene::{Category, CATEGORIES};
 use super::NavEnv;
@@ -45,6 +46,25 @@ impl NavEnv {
             k if k > 0 => 2,
             _ => 3,
         }
+    }
+
+    /// Why the current episode is not one [`NavEnv::try_reset`] should sample (`None`: it is):
+    /// its start's geodesic distance outside the config's range, or its goal not reachable
+    /// within that distance plus 0.5 m. Tests check every sampled episode with it.
+    pub fn episode_problem(&self) -> Option<String> {
+        let (Some(w), Some(ep)) = (self.world(), self.episode()) else {
+            return Some("no episode is running".into());
+        };
+        let c = self.config();
+        let g = ep.spec.field.at(&w.grid, ep.spec.start);
+        if !(g.is_finite() && g >= c.geodesic_min - 0.1 && g <= c.geodesic_max + 0.2) {
+            let (lo, hi) = (c.geodesic_min, c.geodesic_max);
+            return Some(format!("geodesic distance {g} outside {lo}..{hi}"));
+        }
+        let mut reached = [0.0];
+        let (start, goal) = (ep.spec.start, ep.spec.goal);
+        reachable_many(&w.grid, start, &[goal], g + 0.5, false, &mut reached);
+        (reached != [1.0]).then(|| format!("goal not reachable within {} m", g + 0.5))
     }
 
     /// Write the current map (with trajectory) as PNG.
