@@ -317,3 +317,27 @@ fn the_fixture_report_holds_the_statistics_scipy_gives() {
         "{table}"
     );
 }
+
+#[test]
+fn the_shipped_experiment_files_resolve_every_cell() {
+    // Each method's config loads with every family's and seed's overrides and its agent builds,
+    // as `experiment run` checks before training anything (method paths are relative to the
+    // workspace, the tests' working directory).
+    let dir = common::workspace().join("configs/experiments");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "yaml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 3, "{files:?}");
+    for file in files {
+        let spec = hwmrl::experiment::spec::load(&file)
+            .unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let cells = hwmrl::experiment::cell::resolve(&spec)
+            .unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let s = spec.spec();
+        let expected = s.methods.len() * s.families.len() * s.seeds.len();
+        assert_eq!(cells.len(), expected, "{}", file.display());
+    }
+}

@@ -5,17 +5,7 @@
 #   hwmrl experiment run configs/experiments/table1.yaml [--only 'hwm/*'] [--jobs 2]
 #   hwmrl experiment report configs/experiments/table1.yaml   # docs/results/table1.md
 #
-# Rows to add when their configs land (paper numbers: Table 1, iGibson | HM3D):
-#  - name: single_wm
-#    config: configs/baselines/single_wm.yaml
-#    paper:
-#      apartment: {sr: {mean: 0.724, sd: 0.026}, spl: {mean: 0.552, sd: 0.024}, cr: {mean: 0.226, sd: 0.027}}
-#      hm3d: {sr: {mean: 0.681, sd: 0.030}, spl: {mean: 0.511, sd: 0.027}, cr: {mean: 0.263, sd: 0.031}}
-#  - name: semantic_map_astar
-#    config: configs/baselines/semantic_map_astar.yaml
-#    paper:
-#      apartment: {sr: {mean: 0.674, sd: 0.027}, spl: {mean: 0.502, sd: 0.029}, cr: {mean: 0.274, sd: 0.032}}
-#      hm3d: {sr: {mean: 0.636, sd: 0.035}, spl: {mean: 0.468, sd: 0.030}, cr: {mean: 0.298, sd: 0.036}}
+# The row to add when its config lands (paper numbers: Table 1, iGibson | HM3D):
 #  - name: neural_slam
 #    config: configs/baselines/neural_slam.yaml
 #    paper:
@@ -32,6 +22,16 @@ methods:
     paper:
       apartment: {sr: {mean: 0.631, sd: 0.031}, spl: {mean: 0.451, sd: 0.026}, cr: {mean: 0.309, sd: 0.036}}
       hm3d: {sr: {mean: 0.589, sd: 0.038}, spl: {mean: 0.412, sd: 0.031}, cr: {mean: 0.334, sd: 0.041}}
+  - name: single_wm
+    config: configs/baselines/single_wm.yaml
+    paper:
+      apartment: {sr: {mean: 0.724, sd: 0.026}, spl: {mean: 0.552, sd: 0.024}, cr: {mean: 0.226, sd: 0.027}}
+      hm3d: {sr: {mean: 0.681, sd: 0.030}, spl: {mean: 0.511, sd: 0.027}, cr: {mean: 0.263, sd: 0.031}}
+  - name: semantic_map_astar
+    config: configs/baselines/semantic_map_astar.yaml
+    paper:
+      apartment: {sr: {mean: 0.674, sd: 0.027}, spl: {mean: 0.502, sd: 0.029}, cr: {mean: 0.274, sd: 0.032}}
+      hm3d: {sr: {mean: 0.636, sd: 0.035}, spl: {mean: 0.468, sd: 0.030}, cr: {mean: 0.298, sd: 0.036}}
 reference: hwm
 seeds: [0, 1, 2, 3, 4]
 # Validation SR during training (Fig. 2): 100 greedy validation-split episodes of the dense
