@@ -7,7 +7,9 @@ env:
     resolution: 32
     # STOP away from the goal costs 1.0 (= |slack| / (1 - gamma)): without it quitting at once
     # beats a random walk's slack, and PPO collapsed onto STOP on ppo_nav seeds 4, 7, 9 by 30k
-    # steps (agents/src/prior.rs, src/collapse.rs).
+    # steps (agents/src/prior.rs, src/collapse.rs). It is not enough on every seed: a random
+    # walk pays it too when it stops later, and some seeds still dip to episodes of 1-5 steps
+    # around 40k (docs/measurements-2026-12.md, collapse check).
     reward: {failed_stop_penalty: 1.0}
 agent:
   name: hwm
