@@ -170,25 +170,9 @@ impl OracleAgent {
         let (c, b) = (&self.cfg, &self.cfg.body);
         for p in peds.iter().filter(|p| p.pos.distance(robot) <= c.ped_range) {
             let r = p.radius + b.robot_radius + c.margin;
-            let n = (r / frame.cell).ceil() as i64;
             for k in 0..=horizon {
                 let q = p.pos + p.vel * (k as f32 * b.step_seconds);
-                let Some(centre) = frame.cell_of(q) else {
-                    continue;
-                };
-                let (cx, cy) = frame.xy(centre);
-                for dy in -n..=n {
-                    for dx in -n..=n {
-                        let (x, y) = (cx as i64 + dx, cy as i64 + dy);
-                        if x < 0 || y < 0 || x as usize >= frame.side || y as usize >= frame.side {
-                            continue;
-                        }
-                        let cell = frame.at(x as usize, y as usize);
-                        if frame.center(cell).distance(q) <= r {
-                            blocked[cell as usize] = true;
-                        }
-                    }
-                }
+                frame.cells_within(q, r, |cell| blocked[cell as usize] = true);
             }
         }
     }

@@ -71,6 +71,26 @@ impl GridFrame {
         let (x, y) = self.xy(c);
         self.origin + Vec2::new(x as f32 + 0.5, y as f32 + 0.5) * self.cell
     }
+
+    /// Calls `f` for each cell of the grid whose centre lies within `radius` of `p`.
+    pub fn cells_within(&self, p: Vec2, radius: f32, mut f: impl FnMut(Cell)) {
+        let Some(centre) = self.cell_of(p) else {
+            return;
+        };
+        let (r, (cx, cy)) = ((radius / self.cell).ceil() as i64, self.xy(centre));
+        for dy in -r..=r {
+            for dx in -r..=r {
+                let (x, y) = (cx as i64 + dx, cy as i64 + dy);
+                if x < 0 || y < 0 || x as usize >= self.side || y as usize >= self.side {
+                    continue;
+                }
+                let c = self.at(x as usize, y as usize);
+                if self.center(c).distance(p) <= radius {
+                    f(c);
+                }
+            }
+        }
+    }
 }
 
 pub struct MapGrid {

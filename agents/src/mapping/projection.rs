@@ -76,21 +76,6 @@ pub fn project(
 
 /// The cells under the robot are free.
 fn clear_footprint(map: &mut MapGrid, pos: Vec2, radius: f32) {
-    let r = (radius / map.cell).ceil() as i64;
-    let Some(centre) = map.cell_of(pos) else {
-        return;
-    };
-    let (cx, cy) = map.xy(centre);
-    for dy in -r..=r {
-        for dx in -r..=r {
-            let (x, y) = (cx as i64 + dx, cy as i64 + dy);
-            if x < 0 || y < 0 || x as usize >= map.side || y as usize >= map.side {
-                continue;
-            }
-            let c = map.at(x as usize, y as usize);
-            if map.center(c).distance(pos) <= radius {
-                map.set_free(c);
-            }
-        }
-    }
+    let frame = map.frame;
+    frame.cells_within(pos, radius, |c| map.set_free(c));
 }
