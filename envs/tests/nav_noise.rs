@@ -63,8 +63,10 @@ fn run_hash(c: &NavConfig) -> u64 {
 
 #[test]
 fn noise_off_changes_nothing() {
-    // Recorded with the build before the noise option (and before rand_distr) existed.
-    const BEFORE: u64 = 0x675d_a1fd_80e8_9125;
+    // Recorded with the build before the noise option (and before rand_distr) existed, as
+    // 0x675d_a1fd_80e8_9125; re-recorded when dense became 7 pedestrians that yield to the
+    // robot and `reach` moved to the info of the step taken from the observation it labels.
+    const BEFORE: u64 = 0x73f1_db5d_a905_bd42;
     let c = cfg(ObstaclePreset::Dense, NoiseConfig::default());
     assert_eq!(run_hash(&c), BEFORE, "{:#x}", run_hash(&c));
 }

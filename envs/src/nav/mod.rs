@@ -26,7 +26,11 @@
 //! hit static geometry; with sliding the robot may still have moved), `d_obs` `[1]` (surface gap
 //! to the nearest pedestrian, capped at `sensing_range`), `reach` `[8]` (target `k` lies
 //! `reach_distance` away at `45°·k` counter-clockwise from the heading: 0 ahead, 2 left, 4
-//! behind, 6 right), `geo_dist` `[1]` (m), all f32.
+//! behind, 6 right), `geo_dist` `[1]` (m), and with `target_rings` `target_reach` and
+//! `target_risk` `[8·rings]` (the 8 targets of each ring; risk: eq. 4 within `risk_k` steps of
+//! walking straight to the target, from the pedestrians' own future walks), all f32.
+//! `semantic`, `reach` and the target labels describe the observation the action was taken
+//! from; the others are the step's outcome.
 //!
 //! Frames: the floor plane is (x, y) in metres, heading counter-clockwise from +x; "robot frame"
 //! is x ahead, y left. Rapier is y-up, so floor point (x, y) at height z is rapier (x, z, y).
@@ -161,6 +165,16 @@ pub struct NavEnv {
     /// The semantic image of the current observation. `step` reports it in its info before
     /// rendering the next view, so that a rollout's info row t labels observation t.
     semantic: Vec<u8>,
+    /// The current observation's reach and target labels, reported the same way.
+    labels: ObsLabels,
+}
+
+/// The labels of one observation that describe its surroundings rather than the step's outcome.
+#[derive(Clone, Debug, Default)]
+struct ObsLabels {
+    reach: [f32; 8],
+    target_reach: Vec<f32>,
+    target_risk: Vec<f32>,
 }
 
 /// How many scenes a reset tries before giving up.
@@ -204,6 +218,7 @@ impl NavEnv {
             episodes_in_scene: 0,
             ep: None,
             semantic: Vec::new(),
+            labels: ObsLabels::default(),
         })
     }
 
@@ -212,19 +227,21 @@ impl NavEnv {
     }
 
     /// Change settings from the next reset on (curriculum stages). Settings that change the
-    /// observation or info spaces (resolution, toggles, `k_nearest`) are refused.
+    /// observation or info spaces (resolution, toggles, `k_nearest`, the number of
+    /// `target_rings`) are refused.
     pub fn apply_config(&mut self, cfg: &NavConfig) -> Result<(), NavError> {
         cfg.validate().map_err(NavError::config)?;
         let same = |a: &NavConfig, b: &NavConfig| {
             a.resolution == b.resolution
                 && a.observations == b.observations
                 && a.k_nearest == b.k_nearest
+                && a.target_rings.len() == b.target_rings.len()
                 && (!a.observations.privileged
                     || privileged::window_side(a) == privileged::window_side(b))
         };
         if !same(cfg, &self.cfg) {
             return Err(NavError::Config {
-                key: "resolution/observations/k_nearest".into(),
+                key: "resolution/observations/k_nearest/target_rings".into(),
                 message: "cannot change the observation space of a running env".into(),
             });
         }
@@ -391,6 +408,59 @@ impl NavEnv {
         semantic.resize(self.cfg.resolution * self.cfg.resolution, 0);
         self.write_obs(obs, Some(&mut semantic));
         self.semantic = semantic;
+        self.label_current();
+    }
+
+    /// The current observation's `reach` and, with `target_rings`, its target labels.
+    fn label_current(&mut self) {
+        let (cfg, labels) = (&self.cfg, &mut self.labels);
+        let w = self.world.as_mut().expect("a world is built");
+        let ep = self.ep.as_mut().expect("an episode is running");
+        let discs: Vec<Disc> = ep.pedestrians.iter().map(|p| p.disc).collect();
+        if cfg.reach_with_obstacles {
+            let blocked: Vec<(Vec2, f32)> = discs.iter().map(|d| (d.pos, d.radius)).collect();
+            w.grid.set_obstacles(&blocked);
+        }
+        let reach = |d: f32, out: &mut [f32]| {
+            let budget = cfg.reach_budget() * d / cfg.reach_distance;
+            let with_obstacles = cfg.reach_with_obstacles;
+            labels::reach(&w.grid, ep.pos, ep.heading, d, budget, with_obstacles, out);
+        };
+        reach(cfg.reach_distance, &mut labels.reach);
+        let n = 8 * cfg.target_rings.len();
+        labels.target_reach.resize(n, 0.0);
+        for (&d, out) in cfg
+            .target_rings
+            .iter()
+            .zip(labels.target_reach.chunks_mut(8))
+        {
+            reach(d, out);
+        }
+        labels.target_risk.clear();
+        labels.target_risk.resize(n, 0.0);
+        if n == 0 || discs.is_empty() {
+            return;
+        }
+        let steps = cfg.risk_k.min(cfg.max_steps.saturating_sub(ep.t));
+        let future =
+            obstacles::future_positions(&mut ep.pedestrians, steps, cfg.step_seconds, &w.ped_grid);
+        let gait = labels::Gait {
+            forward: cfg.forward_step,
+            turn: cfg.turn_degrees.to_radians(),
+        };
+        let targets = labels::ring_targets(ep.pos, ep.heading, &cfg.target_rings);
+        for (out, target) in labels.target_risk.iter_mut().zip(targets) {
+            let walk = labels::straight_walk(&w.grid, ep.pos, ep.heading, target, gait, steps);
+            let risky = labels::walk_is_risky(
+                ep.pos,
+                &walk,
+                cfg.robot_radius,
+                &discs,
+                &future,
+                cfg.risk_tau_d,
+            );
+            *out = f32::from(u8::from(risky));
+        }
     }
 
     /// Write the observation row and, when given, the rendered semantic image.
@@ -550,17 +620,8 @@ impl Env for NavEnv {
             pos: ep.pos,
             ..robot_now
         };
-        for i in 0..ep.pedestrians.len() {
-            let others: Vec<Disc> = ep
-                .pedestrians
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| *j != i)
-                .map(|(_, p)| p.disc)
-                .collect();
-            contact_moving |=
-                ep.pedestrians[i].step(cfg.step_seconds, &robot, &others, &w.ped_grid);
-        }
+        contact_moving |=
+            obstacles::step_all(&mut ep.pedestrians, cfg.step_seconds, &robot, &w.ped_grid);
         ep.t += 1;
         ep.drift += self.noise.drift(&cfg.noise);
         ep.robot_vel = (ep.pos - old) / cfg.step_seconds;
@@ -595,29 +656,16 @@ impl Env for NavEnv {
         ep.stats.success = success;
         ep.trajectory.push(ep.pos);
 
-        // Labels.
-        let mut reach = [0.0f32; 8];
-        if cfg.reach_with_obstacles {
-            let blocked: Vec<(Vec2, f32)> = discs.iter().map(|d| (d.pos, d.radius)).collect();
-            w.grid.set_obstacles(&blocked);
-        }
-        labels::reach(
-            &w.grid,
-            ep.pos,
-            ep.heading,
-            cfg.reach_distance,
-            cfg.reach_budget(),
-            cfg.reach_with_obstacles,
-            &mut reach,
-        );
         for (i, f) in info.fields.iter_mut().enumerate() {
             match i {
                 INFO_SEMANTIC => f.u8().copy_from_slice(&self.semantic),
                 INFO_CONTACT_MOVING => f.f32()[0] = contact_moving as u8 as f32,
                 INFO_CONTACT_STATIC => f.f32()[0] = contact_static as u8 as f32,
                 INFO_D_OBS => f.f32()[0] = d_obs,
-                INFO_REACH => f.f32().copy_from_slice(&reach),
+                INFO_REACH => f.f32().copy_from_slice(&self.labels.reach),
                 INFO_GEO_DIST => f.f32()[0] = geo,
+                INFO_TARGET_REACH => f.f32().copy_from_slice(&self.labels.target_reach),
+                INFO_TARGET_RISK => f.f32().copy_from_slice(&self.labels.target_risk),
                 _ => {}
             }
         }

@@ -32,6 +32,8 @@ pub struct Pedestrian {
     forward: bool,
     /// Steps spent waiting for other pedestrians or the robot.
     waited: usize,
+    /// The surface gap kept to the robot ([`ObstacleParams::yield_gap`]).
+    yield_gap: f32,
 }
 
 /// Steps a pedestrian waits for another, or for the robot, before turning back.
@@ -118,6 +120,7 @@ pub fn spawn(
                     next: 1,
                     forward: true,
                     waited: 0,
+                    yield_gap: p.yield_gap,
                 });
                 placed = true;
                 break;
@@ -341,10 +344,10 @@ impl Pedestrian {
         };
     }
 
-    /// Walk `speed * dt` along the route, one leg at a time, stopping at the robot and
-    /// waiting for it or for `others` (pedestrians) in the way; after `PATIENCE` steps of waiting
+    /// Walk `speed * dt` along the route, one leg at a time, waiting rather than step within
+    /// `yield_gap` of the robot (stopping at it when that is 0) or into `others` (pedestrians); after `PATIENCE` steps of waiting
     /// it turns back, so two pedestrians meeting in a corridor part again and a robot that
-    /// stands its ground is not pressed forever. Returns true when the robot blocked the walk.
+    /// stands its ground is not pressed forever. Returns true when the walk ran into the robot.
     /// `grid` is the one the pedestrian spawned on, for the legs still to plan.
     pub fn step(&mut self, dt: f32, robot: &Disc, others: &[Disc], grid: &NavGrid) -> bool {
         let start = self.disc.pos;
@@ -358,8 +361,9 @@ impl Pedestrian {
             let delta = if d > 1e-9 { to * (hop / d) } else { Vec2::ZERO };
             let (pos, hit) = Physics::sweep_against(&self.disc, delta, robot);
             let moved = Disc { pos, ..self.disc };
-            let in_way = |o: &Disc| moved.gap(o) < PED_GAP && moved.gap(o) < self.disc.gap(o);
-            if hit || others.iter().any(in_way) {
+            let closer = |o: &Disc, gap: f32| moved.gap(o) < gap && moved.gap(o) < self.disc.gap(o);
+            let yields = self.yield_gap > 0.0 && closer(robot, self.yield_gap);
+            if hit || yields || others.iter().any(|o| closer(o, PED_GAP)) {
                 if hit {
                     self.disc.pos = pos;
                     blocked = true;
@@ -383,6 +387,73 @@ impl Pedestrian {
     }
 }
 
+/// A pedestrian walking the line `from`–`to` back and forth, for hand-made scenes in tests.
+#[cfg(test)]
+pub(crate) fn line_walker(from: Vec2, to: Vec2, speed: f32, radius: f32) -> Pedestrian {
+    Pedestrian {
+        disc: Disc {
+            pos: from,
+            radius,
+            height: PEDESTRIAN_HEIGHT,
+        },
+        vel: Vec2::ZERO,
+        speed,
+        pattern: Pattern::BackAndForth,
+        shirt: [0; 3],
+        route: Route::line(from, to),
+        next: 1,
+        forward: true,
+        waited: 0,
+        yield_gap: super::config::YIELD_GAP,
+    }
+}
+
+/// One control step of every pedestrian, in order, each seeing the others where they stand at
+/// its turn (the earlier ones already moved). Returns true when one of them ran into the robot.
+pub fn step_all(peds: &mut [Pedestrian], dt: f32, robot: &Disc, grid: &NavGrid) -> bool {
+    let mut touched = false;
+    for i in 0..peds.len() {
+        let others: Vec<Disc> = peds
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, p)| p.disc)
+            .collect();
+        touched |= peds[i].step(dt, robot, &others, grid);
+    }
+    touched
+}
+
+/// Where the pedestrians will be over the next `steps` control steps if no robot were in
+/// their way: `out[k][i]` is pedestrian `i` after step k + 1. Pedestrians react to the robot
+/// only within their `yield_gap` of it (or on contact), so for a robot that stays farther away
+/// this is their future exactly. The route legs the walk needs are planned into `peds` too:
+/// planning is deterministic and lazy, so that changes none of their walks.
+pub fn future_positions(
+    peds: &mut [Pedestrian],
+    steps: usize,
+    dt: f32,
+    grid: &NavGrid,
+) -> Vec<Vec<Vec2>> {
+    let mut ahead = peds.to_vec();
+    // A robot far away (parry's cylinders need a positive size).
+    let nobody = Disc {
+        pos: Vec2::splat(1e6),
+        radius: 0.1,
+        height: 1.0,
+    };
+    let out = (0..steps)
+        .map(|_| {
+            step_all(&mut ahead, dt, &nobody, grid);
+            ahead.iter().map(|p| p.disc.pos).collect()
+        })
+        .collect();
+    for (p, a) in peds.iter_mut().zip(ahead) {
+        p.route = a.route;
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -395,22 +466,8 @@ mod tests {
 
     /// A pedestrian walking a line through a robot that never moves.
     fn walker_towards_robot() -> (Pedestrian, Disc) {
-        let disc = Disc {
-            pos: Vec2::new(0.0, 0.0),
-            radius: 0.25,
-            height: PEDESTRIAN_HEIGHT,
-        };
-        let ped = Pedestrian {
-            disc,
-            vel: Vec2::ZERO,
-            speed: 1.0,
-            pattern: Pattern::BackAndForth,
-            shirt: [0; 3],
-            route: Route::line(Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0)),
-            next: 1,
-            forward: true,
-            waited: 0,
-        };
+        let mut ped = line_walker(Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0), 1.0, 0.25);
+        ped.yield_gap = 0.0;
         let robot = Disc {
             pos: Vec2::new(1.5, 0.0),
             radius: 0.18,
@@ -439,6 +496,28 @@ mod tests {
             "walked away: {:?}",
             ped.disc.pos
         );
+    }
+
+    #[test]
+    fn a_yielding_pedestrian_keeps_its_gap_and_turns_back() {
+        let (mut ped, robot) = walker_towards_robot();
+        ped.yield_gap = 0.1;
+        let grid = open_floor();
+        let gaps: Vec<f32> = (0..11)
+            .map(|_| {
+                assert!(
+                    !ped.step(0.25, &robot, &[], &grid),
+                    "never touches the robot"
+                );
+                ped.disc.gap(&robot)
+            })
+            .collect();
+        let closest = gaps.iter().copied().fold(f32::INFINITY, f32::min);
+        assert!(closest >= 0.1 - 1e-5, "kept its gap: {gaps:?}");
+        assert!(closest < 0.1 + 0.25, "came up to its gap: {gaps:?}");
+        let waited = gaps.iter().filter(|&&g| g == closest).count();
+        assert_eq!(waited, PATIENCE + 1, "waited, then walked away: {gaps:?}");
+        assert!(gaps[10] > closest + 0.2, "walked away: {gaps:?}");
     }
 
     /// Every leg of every route planned at spawn, as before routes were planned lazily.

@@ -18,13 +18,16 @@ pub struct ObsIndex {
     pub privileged_peds: Option<usize>,
 }
 
-/// Info fields, always present, in this order.
+/// Info fields, always present, in this order; `target_reach` and `target_risk` follow when
+/// the config has `target_rings`.
 pub const INFO_SEMANTIC: usize = 0;
 pub const INFO_CONTACT_MOVING: usize = 1;
 pub const INFO_CONTACT_STATIC: usize = 2;
 pub const INFO_D_OBS: usize = 3;
 pub const INFO_REACH: usize = 4;
 pub const INFO_GEO_DIST: usize = 5;
+pub const INFO_TARGET_REACH: usize = 6;
+pub const INFO_TARGET_RISK: usize = 7;
 
 pub fn observation_space(cfg: &NavConfig) -> (ObsSpace, ObsIndex) {
     let n = cfg.resolution;
@@ -94,12 +97,19 @@ pub fn observation_space(cfg: &NavConfig) -> (ObsSpace, ObsIndex) {
 
 pub fn info_space(cfg: &NavConfig) -> ObsSpace {
     let n = cfg.resolution;
-    ObsSpace::new(vec![
+    let mut fields = vec![
         FieldSpec::new("semantic", &[n, n], DType::U8),
         FieldSpec::new("contact_moving", &[1], DType::F32).bounded(0.0, 1.0),
         FieldSpec::new("contact_static", &[1], DType::F32).bounded(0.0, 1.0),
         FieldSpec::new("d_obs", &[1], DType::F32).bounded(0.0, cfg.sensing_range),
         FieldSpec::new("reach", &[8], DType::F32).bounded(0.0, 1.0),
         FieldSpec::new("geo_dist", &[1], DType::F32),
-    ])
+    ];
+    let targets = 8 * cfg.target_rings.len();
+    if targets > 0 {
+        for name in ["target_reach", "target_risk"] {
+            fields.push(FieldSpec::new(name, &[targets], DType::F32).bounded(0.0, 1.0));
+        }
+    }
+    ObsSpace::new(fields)
 }
