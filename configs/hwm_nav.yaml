@@ -9,6 +9,9 @@ env:
     # beats a random walk's slack, and PPO collapsed onto STOP on ppo_nav seeds 4, 7, 9 by 30k
     # steps (agents/src/prior.rs, src/collapse.rs).
     reward: {failed_stop_penalty: 1.0}
+    # The local model's labels: q̂ and r̂ of walking to points 0.5, 1 and 2 m away in 8
+    # directions (agent.local_range is the farthest).
+    target_rings: [0.5, 1.0, 2.0]
 agent:
   name: hwm
   encoder: {backbone: small_cnn, hidden: 128}

@@ -1,5 +1,7 @@
 # The end-to-end PPO baseline: hwm_nav.yaml with only the agent changed.
 include: hwm_nav.yaml
+# Only hwm's local model reads the target labels; computing them costs env time.
+env: {nav: {target_rings: []}}
 agent:
   name: ppo_e2e
   encoder: {backbone: small_cnn, hidden: 128}

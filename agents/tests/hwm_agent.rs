@@ -163,16 +163,41 @@ fn the_high_level_runs_on_deciding_rows_and_values_on_all() {
 }
 
 #[test]
-fn risk_labels_follow_eq_4_on_the_rollout() {
+fn risk_learns_from_every_target_and_latents_from_the_rollout() {
     let device = Device::flex();
     let (a, spaces) = agent(&small(), &device);
-    // Env 0 touches a moving obstacle at step 6 only; K = 5; one episode of 10 steps.
-    let batch = train_batch(&a, &spaces, 10, 1, 100);
+    // One episode of 10 steps, K = 5.
+    let mut batch = train_batch(&a, &spaces, 10, 1, 100);
     let space = a.label_space();
-    let risk = batch.labels.fields[space.index_of("risk").unwrap()].to_f32();
-    let mask = batch.labels.fields[space.index_of("risk_mask").unwrap()].to_f32();
-    assert_eq!(risk, [0., 0., 1., 1., 1., 1., 1., 0., 0., 0.]);
-    assert_eq!(mask, [1., 1., 1., 1., 1., 1., 1., 0., 0., 0.]);
+    assert_eq!(
+        space.index_of("risk"),
+        None,
+        "r̂ reads the env's target_risk"
+    );
+    let risk = |batch: &hwmrl_agents::agent::TrainBatch| {
+        let eval = a.evaluate(batch);
+        let m = |n| eval.aux_metrics.iter().find(|(k, _)| *k == n).unwrap().1;
+        (to_vec(loss(&eval, "risk").clone())[0], m("risk_acc"))
+    };
+    let before = risk(&batch);
+    // The contacts eq. 4 would read along the path do not enter; every target's label does.
+    let contact = spaces.info.index_of("contact_moving").unwrap();
+    batch.info.fields[contact] = Buffer::F32(vec![1.0; batch.len()]);
+    assert_eq!(risk(&batch), before);
+    let target_risk = spaces.info.index_of("target_risk").unwrap();
+    let n = batch.len() * synthetic::TARGETS;
+    let mut accuracy = Vec::new();
+    for label in [0.0, 1.0] {
+        batch.info.fields[target_risk] = Buffer::F32(vec![label; n]);
+        let (l, acc) = risk(&batch);
+        assert_ne!(l, before.0);
+        accuracy.push(acc);
+    }
+    // Each r̂ is right under one of the two labellings: all targets of all rows are scored.
+    assert!(
+        (accuracy[0] + accuracy[1] - 1.0).abs() < 1e-9,
+        "{accuracy:?}"
+    );
     let lm = batch.labels.fields[space.index_of("latent_mask").unwrap()].to_f32();
     // Step 6 has targets 7, 8, 9 and nothing past the rollout's end.
     assert_eq!(&lm[6 * 5..7 * 5], &[1., 1., 1., 0., 0.]);

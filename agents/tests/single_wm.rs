@@ -160,7 +160,7 @@ fn each_loss_moves_only_its_head_and_the_shared_state() {
 }
 
 #[test]
-fn evaluate_reproduces_act_and_the_labels_are_hwms() {
+fn evaluate_reproduces_act_and_the_labels_follow_eq_4() {
     let device = Device::flex();
     let (a, spaces) = agent(&small(), &device);
     // Resets every 5 steps restart the GRU inside the sequences.
@@ -185,19 +185,28 @@ fn evaluate_reproduces_act_and_the_labels_are_hwms() {
         ["reach_auc", "reach_base_loss", "risk_acc", "risk_auc"]
     );
 
-    // The same rollout's labels under hwm (same K and τ_d): eq. 4 and the latent masks agree.
+    let field = |b: &hwmrl_agents::TrainBatch, space: &hwmrl_envs::ObsSpace, n: &str| {
+        b.labels.fields[space.index_of(n).unwrap()].to_f32()
+    };
+    // Eq. 4 along the path: env 0 touches a moving obstacle at step 6 only; K = 5; one
+    // episode of 10 steps.
+    let one = train_batch(&a, &spaces, 10, 1, 100);
+    assert_eq!(
+        field(&one, &a.label_space(), "risk"),
+        [0., 0., 1., 1., 1., 1., 1., 0., 0., 0.]
+    );
+    assert_eq!(
+        field(&one, &a.label_space(), "risk_mask"),
+        [1., 1., 1., 1., 1., 1., 1., 0., 0., 0.]
+    );
+    // The same rollout's latent masks under hwm (same K).
     let mut hcfg = HwmConfig::default();
     hcfg.encoder = small().encoder;
     let h = seeded(&device, SEED, || HwmAgent::new(&hcfg, &spaces, &device)).unwrap();
     let hb = train_batch(&h, &spaces, 12, 2, 5);
-    let field = |b: &hwmrl_agents::TrainBatch, space: &hwmrl_envs::ObsSpace, n: &str| {
-        b.labels.fields[space.index_of(n).unwrap()].to_f32()
-    };
-    for n in ["risk", "risk_mask", "latent_mask"] {
-        let ours = field(&batch, &a.label_space(), n);
-        assert_eq!(ours, field(&hb, &h.label_space(), n), "{n}");
-        assert!(ours.iter().any(|&v| v > 0.5), "{n} has positives");
-    }
+    let ours = field(&batch, &a.label_space(), "latent_mask");
+    assert_eq!(ours, field(&hb, &h.label_space(), "latent_mask"));
+    assert!(ours.iter().any(|&v| v > 0.5), "latent_mask has positives");
     // The latent targets are the states act reached: step t's first target is z_{t+1}.
     let (z, target) = (
         batch.extras.fields[a.extras_space().index_of("z").unwrap()].to_f32(),

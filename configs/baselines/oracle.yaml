@@ -6,6 +6,7 @@ include: ../hwm_nav.yaml
 env:
   nav:
     observations: {privileged: true}
+    target_rings: []  # only hwm's local model reads the target labels
 agent:
   name: oracle
   encoder: null       # hwm's, which this agent has not

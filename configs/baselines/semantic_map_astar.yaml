@@ -2,6 +2,8 @@
 # The policy is a planner and does not train; its semantic head trains with `sem`, the one loss
 # it has (weight 1, the default of a loss the config does not weigh).
 include: ../hwm_nav.yaml
+# Only hwm's local model reads the target labels; computing them costs env time.
+env: {nav: {target_rings: []}}
 agent:
   name: semantic_map_astar
   encoder: null       # hwm's, which this agent has not

@@ -3,6 +3,8 @@
 # under hwm's loss weights (sem, reach, risk, latent, inherited); it has no sub-goals for L_cons
 # to tie the actions to, so that weight is dropped.
 include: ../hwm_nav.yaml
+# Only hwm's local model reads the target labels; computing them costs env time.
+env: {nav: {target_rings: []}}
 agent:
   name: single_wm
   encoder: {backbone: small_cnn, hidden: 128}

@@ -33,7 +33,7 @@ fn reach_and_target_reach_label_the_observation_acted_from() {
         let grid = &env.world().unwrap().grid;
         let mut want = vec![0.0; 8 * 3];
         for (k, d) in [c.reach_distance, 0.5, 2.0].into_iter().enumerate() {
-            let budget = c.reach_budget() * d / c.reach_distance;
+            let budget = d + c.reach_budget() - c.reach_distance;
             let out = &mut want[8 * k..8 * (k + 1)];
             labels::reach(grid, ep.pos, ep.heading, d, budget, false, out);
         }

@@ -14,13 +14,11 @@ use super::high_level::{HighInput, HighStep};
 use super::labels::{label_fields, rollout_label_batches, LabelSources};
 pub use super::layout::HwmError;
 use super::layout::Layout;
-use super::local_model::{LocalModel, LocalPrediction};
+use super::local_model::{target_features, LocalModel, LocalPrediction, TargetScores};
 use super::losses::{latent_loss, reach_loss, risk_loss};
 use super::memory::{EnvState, HwmMemory};
 use super::policy::{HighHead, LowHead, DIST_SCALE};
-use super::safety::{
-    aggregate, at_directions, feasibility_error, Adapt, AdaptiveWeights, RiskErrors,
-};
+use super::safety::{aggregate, feasibility_error, Adapt, AdaptiveWeights, RiskErrors};
 use super::trace::TraceStep;
 use crate::activation::sigmoid;
 use crate::agent::{
@@ -53,7 +51,7 @@ pub struct HwmAgent {
 /// The high level's outputs for `rows` steps.
 pub(super) struct HighOut {
     pub q_h: Tensor<2>,
-    /// r̂, q̂ at each node's direction (with a local model).
+    /// r̂, q̂ at each node (with a local model).
     pub risk: Option<Tensor<2>>,
     pub feasibility: Option<Tensor<2>>,
     pub logits: Tensor<2>,
@@ -66,7 +64,8 @@ struct GraphBatch {
     adjacency: Tensor<3>,
     node_mask: Tensor<2>,
     candidates: Tensor<2>,
-    direction: Tensor<2, Int>,
+    /// Each node's place for the local model's heads: `[rows, N, 3]`.
+    places: Tensor<3>,
 }
 
 /// A shorter-lived handle on the sampling RNG, so `act` can sample twice.
@@ -111,6 +110,7 @@ impl HwmAgent {
                 dz,
                 cfg.local_hidden,
                 cfg.horizon,
+                cfg.local_range,
                 device,
             )
         });
@@ -160,7 +160,6 @@ impl HwmAgent {
             f("z", dz),
             f("window", self.cfg.history * self.d_step()),
             f("subgoal", 3),
-            f("sub_dir", 1),
             f("alpha", 1),
             f("beta", 1),
         ];
@@ -170,7 +169,7 @@ impl HwmAgent {
                 f("adj", n * n),
                 f("node_mask", n),
                 f("cand_mask", n),
-                f("node_dir", n),
+                f("node_rel", 2 * n),
             ]);
         }
         ObsSpace::new(fields)
@@ -237,6 +236,20 @@ impl HwmAgent {
         lm.forward(steps)
     }
 
+    /// The local model's q̂ and r̂ at the targets of the env's rings (`target_xy` of `info`).
+    fn at_targets(&self, lm: &LocalModel, p: &LocalPrediction, info: &ObsBatch) -> TargetScores {
+        let xy = f32s(info, self.layout.target_xy);
+        let t = xy.len() / 2 / info.batch;
+        let range = self.cfg.local_range;
+        let places: Vec<f32> = xy
+            .chunks(2)
+            .flat_map(|p| target_features(p[0].hypot(p[1]), p[1].atan2(p[0]), range))
+            .collect();
+        let places =
+            tensor2(places, info.batch * t, 3, &device_of(self)).reshape([info.batch, t, 3]);
+        lm.score(p.state.clone(), places)
+    }
+
     /// The high level on `rows` of a batch: their states, local predictions, goals (from
     /// `obs`), padded graphs and α, β (from `extras`).
     pub(super) fn high_forward(
@@ -263,8 +276,11 @@ impl HwmAgent {
         let local = local.as_ref();
         let h = global.embed(g.nodes, g.adjacency);
         let q_h = high.q_values(h.clone(), goal);
-        let risk = local.map(|p| at_directions(p.risk.clone(), g.direction.clone()));
-        let feasibility = local.map(|p| at_directions(p.feasibility.clone(), g.direction.clone()));
+        let at_nodes = self.local.as_ref().zip(local).map(|(lm, p)| {
+            let s = lm.score(p.state.clone(), g.places.clone());
+            (sigmoid(s.risk), sigmoid(s.feasibility))
+        });
+        let (risk, feasibility) = at_nodes.unzip();
         let score = match (&risk, &feasibility) {
             (Some(r), Some(f)) if self.cfg.safety_aggregation => {
                 aggregate(q_h.clone(), r.clone(), f.clone(), alpha, beta)
@@ -339,7 +355,11 @@ impl HwmAgent {
     fn graph_batch(&self, extras: &ObsBatch, rows: usize, device: &Device) -> GraphBatch {
         let n = self.cfg.max_nodes;
         let get = |name: &str| f32s(extras, self.extra(name));
-        let dir: Vec<usize> = get("node_dir").iter().map(|&d| d as usize).collect();
+        let range = self.cfg.local_range;
+        let places: Vec<f32> = get("node_rel")
+            .chunks(2)
+            .flat_map(|p| target_features(p[0], p[1], range))
+            .collect();
         GraphBatch {
             nodes: tensor2(get("nodes"), rows * n, self.d_node(), device).reshape([
                 rows,
@@ -349,7 +369,7 @@ impl HwmAgent {
             adjacency: tensor2(get("adj"), rows * n, n, device).reshape([rows, n, n]),
             node_mask: tensor2(get("node_mask"), rows, n, device),
             candidates: tensor2(get("cand_mask"), rows, n, device),
-            direction: int_tensor(&dir, device).reshape([rows, n]),
+            places: tensor2(places, rows * n, 3, device).reshape([rows, n, 3]),
         }
     }
 
@@ -557,12 +577,7 @@ impl HwmAgent {
             .iter()
             .flat_map(|s| [s.dist, s.bearing.cos(), s.bearing.sin()])
             .collect();
-        let sub_dir: Vec<f32> = subgoals
-            .iter()
-            .map(|s| directions::nearest(s.bearing) as f32)
-            .collect();
         self.put(extras, "subgoal", sub.clone());
-        self.put(extras, "sub_dir", sub_dir);
         let low_in = self.low_input(
             step.h.clone(),
             tensor2(sub, rows, 3, &device_of(self)),
@@ -675,7 +690,8 @@ impl Agent for HwmAgent {
         if !self.cfg.local_model {
             return ObsSpace::default();
         }
-        ObsSpace::new(label_fields(self.cfg.horizon, self.dz()))
+        // r̂ learns from the env's target rings; eq. 4 along the path taken is not needed.
+        ObsSpace::new(label_fields(self.cfg.horizon, self.dz(), false))
     }
 
     fn new_memory(&self, num_envs: usize) -> HwmMemory {
@@ -750,10 +766,6 @@ impl Agent for HwmAgent {
             .encoder
             .cell
             .sequence(x, h0, &batch.episode_start, batch.seq_len, batch.batch);
-        let sub_dir: Vec<usize> = f32s(&batch.extras, self.extra("sub_dir"))
-            .iter()
-            .map(|&d| d as usize)
-            .collect();
         let subgoal = ex("subgoal", 3);
         let mut aux: Vec<(&'static str, Tensor<1>)> = Vec::new();
         let mut metrics = Vec::new();
@@ -784,21 +796,24 @@ impl Agent for HwmAgent {
         });
         // The reach labels on the host, for the metrics and L_cons.
         let reach = f32s(&batch.info, self.layout.reach);
-        if let Some(p) = &local {
+        if let (Some(lm), Some(p)) = (&self.local, &local) {
+            // q̂ and r̂ at every target of the env's rings.
+            let at = self.at_targets(lm, p, &batch.info);
+            let target_reach = f32s(&batch.info, self.layout.target_reach);
             aux.push((
                 "reach",
-                reach_loss(p.feasibility.clone(), &reach, &mut metrics),
+                reach_loss(at.feasibility, &target_reach, &mut metrics),
             ));
-            let idx = int_tensor(&sub_dir, &device).unsqueeze_dim::<2>(1);
-            let risk_logit = p.risk.clone().gather(1, idx).squeeze_dim::<1>(1);
+            let n = at.risk.dims()[0] * at.risk.dims()[1];
+            let y = field_tensor(&batch.info, self.layout.target_risk, 1.0, &device).reshape([n]);
+            let all = Tensor::ones([n], &device);
+            aux.push((
+                "risk",
+                risk_loss(at.risk.reshape([n]), y, all, &mut metrics),
+            ));
             let lab = |name: &str, cols: usize| {
                 field_tensor(&batch.labels, self.label(name), 1.0, &device).reshape([rows, cols])
             };
-            let (y, m) = (
-                lab("risk", 1).squeeze_dim::<1>(1),
-                lab("risk_mask", 1).squeeze_dim::<1>(1),
-            );
-            aux.push(("risk", risk_loss(risk_logit, y, m, &mut metrics)));
             let k = self.cfg.horizon;
             let target = lab("latent_target", k * dz);
             aux.push((

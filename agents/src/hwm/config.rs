@@ -29,11 +29,14 @@ pub struct HwmConfig {
     /// GAT widths.
     pub gat_hidden: usize,
     pub gat_out: usize,
-    /// Local model: history length L, horizon K, GRU size, risk distance τ_d (m).
+    /// Local model: history length L, horizon K, GRU size, risk distance τ_d (m), and the
+    /// distance (m) beyond which its heads score a point as if at it (the env's farthest
+    /// `target_rings` ring, so no node is scored where it never trained).
     pub history: usize,
     pub horizon: usize,
     pub local_hidden: usize,
     pub tau_d: f32,
+    pub local_range: f32,
     /// The high-level head re-decides every M steps (or when its sub-goal is reached/blocked).
     pub high_period: usize,
     /// A sub-goal is blocked when the predicted feasibility of its direction falls below this.
@@ -73,6 +76,7 @@ impl Default for HwmConfig {
             horizon: 5,
             local_hidden: 128,
             tau_d: 0.3,
+            local_range: 2.0,
             high_period: 10,
             blocked_below: 0.2,
             adapt: Adapt::Surprise,
@@ -124,6 +128,7 @@ impl HwmConfig {
         within("horizon", self.horizon, 1, 64)?;
         within("local_hidden", self.local_hidden, 1, MAX_WIDTH)?;
         non_negative("tau_d", self.tau_d.into())?;
+        positive("local_range", self.local_range.into())?;
         within("high_period", self.high_period, 1, 10_000)?;
         unit("blocked_below", self.blocked_below.into())?;
         for (name, range, start) in [

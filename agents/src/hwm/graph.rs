@@ -217,14 +217,15 @@ pub fn node_feature_len(d_latent: usize, categories: usize) -> usize {
 }
 
 /// The graph padded to `max_nodes` for the network: features `[N * F]`, edge weights `[N * N]`,
-/// node mask, candidate mask and each node's nearest direction, all flat f32 rows.
+/// node mask, candidate mask and each node's (distance, bearing) from the robot, all flat f32
+/// rows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Padded {
     pub features: Vec<f32>,
     pub adjacency: Vec<f32>,
     pub node_mask: Vec<f32>,
     pub candidate_mask: Vec<f32>,
-    pub direction: Vec<f32>,
+    pub relative: Vec<f32>,
 }
 
 /// Scale of distances and counts in node features (keeps them near unit range).
@@ -244,7 +245,7 @@ impl TopoGraph {
             adjacency: vec![0.0; n * n],
             node_mask: vec![0.0; n],
             candidate_mask: vec![0.0; n],
-            direction: vec![0.0; n],
+            relative: vec![0.0; 2 * n],
         };
         for (i, node) in self.nodes.iter().enumerate() {
             let row = &mut p.features[i * f..(i + 1) * f];
@@ -261,7 +262,7 @@ impl TopoGraph {
             rest[9] = b.sin();
             p.node_mask[i] = 1.0;
             p.candidate_mask[i] = self.is_candidate(i) as u8 as f32;
-            p.direction[i] = directions::nearest(b) as f32;
+            p.relative[2 * i..2 * i + 2].copy_from_slice(&[d, b]);
         }
         for &(a, b, w) in &self.edges {
             if w > 0.0 {

@@ -174,7 +174,7 @@ impl HwmAgent {
         spread("adj", |p| &p.adjacency);
         spread("node_mask", |p| &p.node_mask);
         spread("cand_mask", |p| &p.candidate_mask);
-        spread("node_dir", |p| &p.direction);
+        spread("node_rel", |p| &p.relative);
     }
 
     /// The GAT, Q_h and eq. 7 on `high_rows`.

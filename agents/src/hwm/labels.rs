@@ -87,15 +87,15 @@ pub fn rollout_labels(
     out
 }
 
-/// The label fields [`rollout_label_batches`] fills, for latents of width `d`.
-pub fn label_fields(horizon: usize, d: usize) -> Vec<FieldSpec> {
+/// The label fields [`rollout_label_batches`] fills, for latents of width `d`; eq. 4's risk
+/// along the path taken with `risk`.
+pub fn label_fields(horizon: usize, d: usize, risk: bool) -> Vec<FieldSpec> {
     let f = |name: &str, len: usize| FieldSpec::new(name, &[len], DType::F32);
-    vec![
-        f("risk", 1),
-        f("risk_mask", 1),
-        f("latent_target", horizon * d),
-        f("latent_mask", horizon),
-    ]
+    let mut fields = vec![f("latent_target", horizon * d), f("latent_mask", horizon)];
+    if risk {
+        fields.extend([f("risk", 1), f("risk_mask", 1)]);
+    }
+    fields
 }
 
 /// What the risk and latent labels are built from: the info fields of eq. 4's danger, its
@@ -131,15 +131,20 @@ pub fn rollout_label_batches(
         .collect();
     let zs: Vec<Vec<f32>> = r.extras.iter().map(|b| b.fields[src.z].to_f32()).collect();
     let labels = rollout_labels(r.episode_start, &danger, &zs, src.d, src.horizon);
-    let index = |name| space.index_of(name).expect("a label field");
     labels
         .into_iter()
         .map(|l| {
             let mut b = ObsBatch::zeros(space, r.envs);
-            b.fields[index("risk")] = Buffer::F32(l.risk);
-            b.fields[index("risk_mask")] = Buffer::F32(l.risk_mask);
-            b.fields[index("latent_target")] = Buffer::F32(l.latent_target);
-            b.fields[index("latent_mask")] = Buffer::F32(l.latent_mask);
+            for (name, values) in [
+                ("latent_target", l.latent_target),
+                ("latent_mask", l.latent_mask),
+                ("risk", l.risk),
+                ("risk_mask", l.risk_mask),
+            ] {
+                if let Some(i) = space.index_of(name) {
+                    b.fields[i] = Buffer::F32(values);
+                }
+            }
             b
         })
         .collect()

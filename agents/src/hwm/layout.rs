@@ -4,6 +4,8 @@ use super::config::HwmConfig;
 use crate::encoder::EncoderError;
 use crate::spaces::Spaces;
 
+const RINGS: &str = "the local model's heads; set env.nav.target_rings";
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum HwmError {
     #[error(transparent)]
@@ -19,6 +21,10 @@ pub struct Layout {
     pub alert: Option<usize>,
     pub semantic: usize,
     pub reach: usize,
+    /// The env's target rings (`env.nav.target_rings`): the local model's labels.
+    pub target_reach: usize,
+    pub target_risk: usize,
+    pub target_xy: usize,
     pub contact_moving: usize,
     pub d_obs: usize,
     pub num_actions: usize,
@@ -44,7 +50,10 @@ impl Layout {
         Ok(Self {
             alert: spaces.obs.index_of("alert"),
             semantic: info("semantic", cfg.global_model, "the semantic head")?,
-            reach: info("reach", true, "the feasibility head and L_cons")?,
+            reach: info("reach", true, "L_cons and eq. 8")?,
+            target_reach: info("target_reach", cfg.local_model, RINGS)?,
+            target_risk: info("target_risk", cfg.local_model, RINGS)?,
+            target_xy: info("target_xy", cfg.local_model, RINGS)?,
             contact_moving: info("contact_moving", cfg.local_model, "the risk label")?,
             d_obs: info("d_obs", cfg.local_model, "the risk label")?,
             num_actions: spaces.num_actions(),

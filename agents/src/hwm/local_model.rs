@@ -2,17 +2,27 @@
 //! the action that led to it (the `prev_action` observation), predicting
 //! - ĥ_{t+1:t+K}: the encoder's next K latents (targets are stop-gradient, built in
 //!   `build_labels` from the stored latents);
-//! - q̂_t(d), r̂_t(d): feasibility and risk *per direction*. The heads are conditioned on the
-//!   direction through its (cos, sin) in the robot frame, for the 8 fixed directions of the
-//!   `reach` label (index 0 straight ahead, counter-clockwise); a candidate node is scored with
-//!   its nearest direction. q̂(d) is supervised by `reach[d]` for all 8; r̂(d) by the eq. 4 risk
-//!   label at the direction of the active sub-goal, the way the robot then actually headed.
+//! - q̂_t(p), r̂_t(p): feasibility and risk of heading for a point p in the robot frame. The
+//!   heads read the GRU state with p's (distance, cos, sin of the bearing), the distance capped
+//!   at `range`, so eq. 7 scores each candidate node at its own place. They are trained on the
+//!   env's target rings (`target_reach`, `target_risk`: every target, every step), and read at
+//!   the nodes, and at 8 probes 1 m away at 45° steps for what needs fixed inputs (the low
+//!   level, the graph's frontier filter, the blocked trigger, eq. 8's β, traces).
 
 use burn::nn::Linear;
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
 use super::directions::{self, NUM_DIRECTIONS};
+
+/// The probes' distance (m): the env's `reach` label's (`reach_distance`, 1 m by default), so
+/// eq. 8's β compares like with like.
+pub const PROBE_DISTANCE: f32 = 1.0;
+
+/// What the heads read of a point at `dist` m and `bearing` rad in the robot frame.
+pub fn target_features(dist: f32, bearing: f32, range: f32) -> [f32; 3] {
+    [dist.min(range) / range, bearing.cos(), bearing.sin()]
+}
 use crate::gru::GruCell;
 use crate::init::{linear, HIDDEN_GAIN};
 
@@ -20,18 +30,22 @@ use crate::init::{linear, HIDDEN_GAIN};
 pub struct LocalModel {
     cell: GruCell,
     latent: Linear,
-    dir_hidden: Linear,
-    /// Two logits per direction: feasibility, risk.
-    dir_out: Linear,
+    target_hidden: Linear,
+    /// Two logits per target: feasibility, risk.
+    target_out: Linear,
     #[module(skip)]
     horizon: usize,
+    #[module(skip)]
+    range: f32,
 }
 
 /// The local model's outputs for `rows` steps.
 pub struct LocalPrediction {
+    /// The GRU's state after the current step, which the target heads read: `[rows, hidden]`.
+    pub state: Tensor<2>,
     /// ĥ_{t+1:t+K}: `[rows, K * d_latent]`.
     pub latents: Tensor<2>,
-    /// Logits of q̂ and r̂: `[rows, 8]` each.
+    /// Logits of q̂ and r̂ at the 8 probes: `[rows, 8]` each.
     pub feasibility: Tensor<2>,
     pub risk: Tensor<2>,
 }
@@ -39,34 +53,49 @@ pub struct LocalPrediction {
 impl LocalPrediction {
     /// The predictions of the rows `idx`.
     pub fn rows(&self, idx: Tensor<1, Int>) -> LocalPrediction {
+        let pick = |x: &Tensor<2>| x.clone().select(0, idx.clone());
         LocalPrediction {
-            latents: self.latents.clone().select(0, idx.clone()),
-            feasibility: self.feasibility.clone().select(0, idx.clone()),
-            risk: self.risk.clone().select(0, idx),
+            state: pick(&self.state),
+            latents: pick(&self.latents),
+            feasibility: pick(&self.feasibility),
+            risk: pick(&self.risk),
         }
     }
 }
 
+/// Logits of q̂ and r̂ at some targets: `[rows, T]` each.
+pub struct TargetScores {
+    pub feasibility: Tensor<2>,
+    pub risk: Tensor<2>,
+}
+
 impl LocalModel {
-    /// `d_in`: width of one history step (latent + one-hot action).
+    /// `d_in`: width of one history step (latent + one-hot action); `range`: the distance (m)
+    /// beyond which targets are scored as if at it.
     pub fn new(
         d_in: usize,
         d_latent: usize,
         hidden: usize,
         horizon: usize,
+        range: f32,
         device: &Device,
     ) -> Self {
         Self {
             cell: GruCell::new(d_in, hidden, device),
             latent: linear(hidden, horizon * d_latent, 1.0, device),
-            dir_hidden: linear(hidden + 2, hidden, HIDDEN_GAIN, device),
-            dir_out: linear(hidden, 2, 1.0, device),
+            target_hidden: linear(hidden + 3, hidden, HIDDEN_GAIN, device),
+            target_out: linear(hidden, 2, 1.0, device),
             horizon,
+            range,
         }
     }
 
     pub fn horizon(&self) -> usize {
         self.horizon
+    }
+
+    pub fn range(&self) -> f32 {
+        self.range
     }
 
     /// `steps`: the history, oldest first, each `[rows, d_in]` (the current step last).
@@ -77,28 +106,42 @@ impl LocalModel {
         for x in steps {
             h = self.cell.forward(x, h);
         }
-        let dirs: Vec<f32> = (0..NUM_DIRECTIONS)
-            .flat_map(|k| [directions::angle(k).cos(), directions::angle(k).sin()])
+        let probes: Vec<f32> = (0..NUM_DIRECTIONS)
+            .flat_map(|k| target_features(PROBE_DISTANCE, directions::angle(k), self.range))
             .collect();
-        let dirs = Tensor::<2>::from_data(TensorData::new(dirs, [NUM_DIRECTIONS, 2]), &device);
-        // The hidden layer of every (row, direction) pair, W [h ‖ d] + b = W_h h + (W_d d + b):
-        // the state part once per row, broadcast over the 8 directions.
-        let (size, w) = (self.cell.size(), self.dir_hidden.weight.val());
-        let hid = w.dims()[1];
-        let per_row = h.clone().matmul(w.clone().narrow(0, 0, size));
-        let mut per_dir = dirs.matmul(w.narrow(0, size, 2));
-        if let Some(b) = &self.dir_hidden.bias {
-            per_dir = per_dir + b.val().unsqueeze::<2>();
-        }
-        let pair = per_row.unsqueeze_dim::<3>(1) + per_dir.unsqueeze::<3>();
-        let out = self
-            .dir_out
-            .forward(relu(pair).reshape([rows * NUM_DIRECTIONS, hid]))
-            .reshape([rows, NUM_DIRECTIONS, 2]);
+        let probes =
+            Tensor::<3>::from_data(TensorData::new(probes, [1, NUM_DIRECTIONS, 3]), &device);
+        let at_probes = self.score(h.clone(), probes);
         LocalPrediction {
-            latents: self.latent.forward(h),
-            feasibility: out.clone().narrow(2, 0, 1).reshape([rows, NUM_DIRECTIONS]),
-            risk: out.narrow(2, 1, 1).reshape([rows, NUM_DIRECTIONS]),
+            latents: self.latent.forward(h.clone()),
+            state: h,
+            feasibility: at_probes.feasibility,
+            risk: at_probes.risk,
+        }
+    }
+
+    /// q̂ and r̂ of `state` `[rows, hidden]` at `targets` `[rows or 1, T, 3]` (each
+    /// [`target_features`]).
+    pub fn score(&self, state: Tensor<2>, targets: Tensor<3>) -> TargetScores {
+        let [rows, size] = state.dims();
+        let t = targets.dims()[1];
+        // The hidden layer of every (row, target) pair, W [h ‖ p] + b = W_h h + (W_p p + b):
+        // the state part once per row, broadcast over the targets.
+        let w = self.target_hidden.weight.val();
+        let hid = w.dims()[1];
+        let per_row = state.matmul(w.clone().narrow(0, 0, size));
+        let mut per_target = targets.matmul(w.narrow(0, size, 3).unsqueeze::<3>());
+        if let Some(b) = &self.target_hidden.bias {
+            per_target = per_target + b.val().unsqueeze::<3>();
+        }
+        let pair = per_row.unsqueeze_dim::<3>(1) + per_target;
+        let out = self
+            .target_out
+            .forward(relu(pair).reshape([rows * t, hid]))
+            .reshape([rows, t, 2]);
+        TargetScores {
+            feasibility: out.clone().narrow(2, 0, 1).reshape([rows, t]),
+            risk: out.narrow(2, 1, 1).reshape([rows, t]),
         }
     }
 }

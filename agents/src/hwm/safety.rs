@@ -1,8 +1,9 @@
 //! Safety aggregation (eq. 7) and the adaptive weights of eq. 8.
 //!
-//! S(v_i) = Q_h(v_i | H_t, g) − α_t r̂_t(d_i) + β_t q̂_t(d_i), with d_i the direction nearest to
-//! node i, is the high-level head's logit. r̂ and q̂ enter as probabilities and are detached:
-//! the high-level PPO loss trains Q_h, the local model is trained by its own losses.
+//! S(v_i) = Q_h(v_i | H_t, g) − α_t r̂_t(v_i) + β_t q̂_t(v_i), with the local model's heads read
+//! at node i's own place ([`super::local_model::LocalModel::score`]), is the high-level head's
+//! logit. r̂ and q̂ enter as probabilities and are detached: the high-level PPO loss trains
+//! Q_h, the local model is trained by its own losses.
 //!
 //! Eq. 8 has two variants (`adapt` in the config); α, β are per env, clamped to their ranges
 //! and reset at episode start.
@@ -12,8 +13,8 @@
 //!   α_{t+1} = clamp(α_t + η_α |r̂_{t−K} − y^r_{t−K}|),   β_{t+1} = clamp(β_t + η_β |q̂_t − y^f_t|).
 //! The labels come from the env after each step ([`crate::agent::Agent::observe`]): y^f_t (the
 //! reach labels of the observation acted on) is known at once and compared with the mean
-//! error over the 8 directions; y^r_s needs the K steps after s, so the risk prediction at the
-//! sub-goal's direction waits in [`RiskErrors`] until its window has passed. The labels judge
+//! error over the 8 probes; y^r_s needs the K steps after s, so the risk prediction at the
+//! probe nearest the sub-goal waits in [`RiskErrors`] until its window has passed. The labels judge
 //! past predictions only; they never enter the policy's input.
 //!
 //! `surprise`, which needs no labels: the error signal is the local model's one-step surprise
@@ -22,7 +23,6 @@
 //!   α_{t+1} = clamp(α_t + η (e_t − ē_t))   (surprised → weigh risk more),
 //!   β_{t+1} = clamp(β_t − η (e_t − ē_t))   (surprised → trust q̂ less).
 
-use crate::activation::sigmoid;
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -42,7 +42,7 @@ pub enum Adapt {
 }
 
 /// Eq. 7 over candidates: `q_h` [rows, N]; `risk`, `feasibility` [rows, N] probabilities at each
-/// node's direction; `alpha`, `beta` [rows]. Returns S and its two safety terms.
+/// node; `alpha`, `beta` [rows]. Returns S.
 pub fn aggregate(
     q_h: Tensor<2>,
     risk: Tensor<2>,
@@ -53,11 +53,6 @@ pub fn aggregate(
     let a = alpha.unsqueeze_dim::<2>(1);
     let b = beta.unsqueeze_dim::<2>(1);
     q_h - risk.detach() * a + feasibility.detach() * b
-}
-
-/// Probabilities of per-direction logits gathered at each node's direction: `[rows, N]`.
-pub fn at_directions(logits: Tensor<2>, direction: Tensor<2, Int>) -> Tensor<2> {
-    sigmoid(logits).gather(1, direction)
 }
 
 /// The per-env state of eq. 8.

@@ -168,7 +168,7 @@ impl Agent for SingleWmAgent {
     }
 
     fn label_space(&self) -> ObsSpace {
-        ObsSpace::new(label_fields(self.cfg.horizon, self.dz()))
+        ObsSpace::new(label_fields(self.cfg.horizon, self.dz(), true))
     }
 
     fn new_memory(&self, num_envs: usize) -> Hidden {

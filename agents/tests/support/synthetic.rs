@@ -7,6 +7,9 @@ use rand::SeedableRng;
 use hwmrl_agents::agent::{ActMode, Agent, RolloutView, TrainBatch};
 use hwmrl_agents::Spaces;
 
+/// Two rings of 8 targets, at 0.5 and 1 m.
+pub const TARGETS: usize = 16;
+
 pub fn spaces(side: usize) -> Spaces {
     let f = |n: &str, s: &[usize], d| FieldSpec::new(n, s, d);
     Spaces {
@@ -27,6 +30,9 @@ pub fn spaces(side: usize) -> Spaces {
             f("d_obs", &[1], DType::F32),
             f("reach", &[8], DType::F32),
             f("geo_dist", &[1], DType::F32),
+            f("target_reach", &[TARGETS], DType::F32),
+            f("target_risk", &[TARGETS], DType::F32),
+            f("target_xy", &[TARGETS, 2], DType::F32),
         ]),
     }
 }
@@ -120,6 +126,22 @@ pub fn step(spaces: &Spaces, envs: usize, t: usize) -> (ObsBatch, ObsBatch) {
             .map(|k| !(k + t).is_multiple_of(3) as u8 as f32)
             .collect();
         set(&mut info, &spaces.info, "reach", e, &reach);
+        let ring = |v: &[f32]| [v, v].concat();
+        set(&mut info, &spaces.info, "target_reach", e, &ring(&reach));
+        let risk: Vec<f32> = (0..TARGETS)
+            .map(|k| (k + t + e).is_multiple_of(5) as u8 as f32)
+            .collect();
+        set(&mut info, &spaces.info, "target_risk", e, &risk);
+        let xy: Vec<f32> = (0..TARGETS)
+            .flat_map(|k| {
+                let (d, a) = (
+                    0.5 * (1 + k / 8) as f32,
+                    (k % 8) as f32 * std::f32::consts::FRAC_PI_4,
+                );
+                [d * a.cos(), d * a.sin()]
+            })
+            .collect();
+        set(&mut info, &spaces.info, "target_xy", e, &xy);
     }
     (obs, info)
 }

@@ -250,7 +250,8 @@ pub struct NavConfig {
     pub risk_k: usize,
     pub risk_tau_d: f32,
     /// Distances (m) of rings of 8 robot-frame targets (at 45° steps, as `reach`'s) that the
-    /// info fields `target_reach` (reachable within the reach budget, scaled to the distance)
+    /// info fields `target_reach` (reachable with the detour `reach` allows: a path within the
+    /// distance plus reach budget − `reach_distance`)
     /// and `target_risk` (eq. 4 within `risk_k` steps when walking straight to it) label; empty
     /// (the default) leaves both fields out.
     pub target_rings: Vec<f32>,

@@ -3,7 +3,7 @@
 
 use super::geom::{from_heading, wrap_angle, Vec2};
 use super::physics::Disc;
-use super::planner::{reachable_many, NavGrid};
+use super::planner::{reachable_many, reachable_within, NavGrid};
 
 /// Surface distance from the robot to the nearest moving obstacle, capped at `cap`.
 pub fn d_obs(robot: &Disc, obstacles: &[Disc], cap: f32) -> f32 {
@@ -40,6 +40,24 @@ pub fn reach(
         with_obstacles,
         out,
     );
+}
+
+/// [`reach`] at several distances with one search: `out` holds 8 labels per distance, in
+/// order; each target's budget is its distance plus `detour` metres.
+pub fn reach_rings(
+    grid: &NavGrid,
+    pos: Vec2,
+    heading: f32,
+    dists: &[f32],
+    detour: f32,
+    with_obstacles: bool,
+    out: &mut [f32],
+) {
+    let targets: Vec<(Vec2, f32)> = dists
+        .iter()
+        .flat_map(|&d| reach_targets(pos, heading, d).map(|t| (t, d + detour)))
+        .collect();
+    reachable_within(grid, pos, &targets, with_obstacles, out);
 }
 
 /// The targets of `rings`: for each distance in order, the 8 [`reach_targets`] at it.

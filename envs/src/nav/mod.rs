@@ -28,7 +28,8 @@
 //! `reach_distance` away at `45°·k` counter-clockwise from the heading: 0 ahead, 2 left, 4
 //! behind, 6 right), `geo_dist` `[1]` (m), and with `target_rings` `target_reach` and
 //! `target_risk` `[8·rings]` (the 8 targets of each ring; risk: eq. 4 within `risk_k` steps of
-//! walking straight to the target, from the pedestrians' own future walks), all f32.
+//! walking straight to the target, from the pedestrians' own future walks) and `target_xy`
+//! `[8·rings, 2]` (the targets in the robot frame), all f32.
 //! `semantic`, `reach` and the target labels describe the observation the action was taken
 //! from; the others are the step's outcome.
 //!
@@ -421,21 +422,25 @@ impl NavEnv {
             let blocked: Vec<(Vec2, f32)> = discs.iter().map(|d| (d.pos, d.radius)).collect();
             w.grid.set_obstacles(&blocked);
         }
-        let reach = |d: f32, out: &mut [f32]| {
-            let budget = cfg.reach_budget() * d / cfg.reach_distance;
-            let with_obstacles = cfg.reach_with_obstacles;
-            labels::reach(&w.grid, ep.pos, ep.heading, d, budget, with_obstacles, out);
-        };
-        reach(cfg.reach_distance, &mut labels.reach);
-        let n = 8 * cfg.target_rings.len();
-        labels.target_reach.resize(n, 0.0);
-        for (&d, out) in cfg
-            .target_rings
-            .iter()
-            .zip(labels.target_reach.chunks_mut(8))
-        {
-            reach(d, out);
-        }
+        // `reach` and the rings in one search.
+        let mut dists = vec![cfg.reach_distance];
+        dists.extend(&cfg.target_rings);
+        let mut reach = vec![0.0; 8 * dists.len()];
+        let detour = cfg.reach_budget() - cfg.reach_distance;
+        let with_obstacles = cfg.reach_with_obstacles;
+        labels::reach_rings(
+            &w.grid,
+            ep.pos,
+            ep.heading,
+            &dists,
+            detour,
+            with_obstacles,
+            &mut reach,
+        );
+        labels.reach.copy_from_slice(&reach[..8]);
+        labels.target_reach.clear();
+        labels.target_reach.extend_from_slice(&reach[8..]);
+        let n = labels.target_reach.len();
         labels.target_risk.clear();
         labels.target_risk.resize(n, 0.0);
         if n == 0 || discs.is_empty() {
@@ -666,6 +671,12 @@ impl Env for NavEnv {
                 INFO_GEO_DIST => f.f32()[0] = geo,
                 INFO_TARGET_REACH => f.f32().copy_from_slice(&self.labels.target_reach),
                 INFO_TARGET_RISK => f.f32().copy_from_slice(&self.labels.target_risk),
+                INFO_TARGET_XY => {
+                    let targets = labels::ring_targets(Vec2::ZERO, 0.0, &cfg.target_rings);
+                    for (out, t) in f.f32().chunks_mut(2).zip(targets) {
+                        out.copy_from_slice(&[t.x, t.y]);
+                    }
+                }
                 _ => {}
             }
         }

@@ -417,9 +417,8 @@ impl DistanceField {
     }
 }
 
-/// Reachability of `targets` from `from` within `budget` metres, with one bounded Dijkstra.
-/// It reaches only cells from which a target not yet found could still be within budget (by
-/// the straight-line bound), so it stops short of the full budget disc.
+/// Reachability of `targets` from `from` within `budget` metres, with one bounded Dijkstra
+/// ([`reachable_within`] with one budget for all).
 pub fn reachable_many(
     grid: &NavGrid,
     from: Vec2,
@@ -428,48 +427,59 @@ pub fn reachable_many(
     with_obstacles: bool,
     out: &mut [f32],
 ) {
+    let targets: Vec<(Vec2, f32)> = targets.iter().map(|&t| (t, budget)).collect();
+    reachable_within(grid, from, &targets, with_obstacles, out);
+}
+
+/// `out[i]` = 1 when target `i` = (point, budget in metres) is reachable from `from` by a grid
+/// path within its budget, with one bounded Dijkstra for all. It reaches only cells from which
+/// a target not yet settled could still be within its budget (by the straight-line bound), so
+/// it stops short of the largest budget's disc.
+pub fn reachable_within(
+    grid: &NavGrid,
+    from: Vec2,
+    targets: &[(Vec2, f32)],
+    with_obstacles: bool,
+    out: &mut [f32],
+) {
     out.fill(0.0);
     let Some(s) = grid.snap(from, false) else {
         return;
     };
-    let cells: Vec<Option<u32>> = targets
-        .iter()
-        .map(|&p| grid.cell(p).filter(|&c| grid.is_free(c, with_obstacles)))
-        .collect();
-    let limit = (budget * 1000.0).round() as u32;
-    // Targets still sought: (cell, centre).
+    let mm = |budget: f32| (budget * 1000.0).round() as u32;
+    // Targets whose cell is not settled yet: (cell, centre, budget in mm).
     let sought = std::cell::RefCell::new(
-        cells
+        targets
             .iter()
-            .flatten()
-            .map(|&c| (c, grid.center(c)))
+            .filter_map(|&(p, b)| {
+                let c = grid.cell(p).filter(|&c| grid.is_free(c, with_obstacles))?;
+                Some((c, grid.center(c), mm(b)))
+            })
             .collect::<Vec<_>>(),
     );
     let admit = |j: u32, cost: u32| {
-        let Some(slack) = limit.checked_sub(cost) else {
-            return false;
-        };
-        // The cheapest grid path from `j` to a centre is at least `min_mm_per_m` per metre
-        // of straight line.
-        let reach = (slack as f32 + 1.0) / grid.min_mm_per_m;
         let c = grid.center(j);
-        sought
-            .borrow()
-            .iter()
-            .any(|&(_, t)| c.distance_squared(t) <= reach * reach)
+        sought.borrow().iter().any(|&(_, t, limit)| {
+            limit.checked_sub(cost).is_some_and(|slack| {
+                // The cheapest grid path from `j` to a centre is at least `min_mm_per_m` per
+                // metre of straight line.
+                let reach = (slack as f32 + 1.0) / grid.min_mm_per_m;
+                c.distance_squared(t) <= reach * reach
+            })
+        })
     };
     if sought.borrow().is_empty() {
         return;
     }
-    // Each cell is visited once, so a found target's rows are set once.
-    grid.search(s, None, with_obstacles, admit, |node, _| {
-        if sought.borrow().iter().any(|&(c, _)| c == node) {
-            for (o, c) in out.iter_mut().zip(&cells) {
-                if *c == Some(node) {
+    // Each cell is settled once, at its least cost: a target's row is decided then.
+    grid.search(s, None, with_obstacles, admit, |node, cost| {
+        if sought.borrow().iter().any(|&(c, _, _)| c == node) {
+            for (o, &(p, b)) in out.iter_mut().zip(targets) {
+                if grid.cell(p) == Some(node) && cost <= mm(b) {
                     *o = 1.0;
                 }
             }
-            sought.borrow_mut().retain(|&(c, _)| c != node);
+            sought.borrow_mut().retain(|&(c, _, _)| c != node);
         }
         !sought.borrow().is_empty()
     });
@@ -594,6 +604,35 @@ mod tests {
             .collect();
         g.set_obstacles(&discs);
         (g, free, rng)
+    }
+
+    /// One search with a budget per target decides each as its own bounded search would.
+    #[test]
+    fn per_target_budgets_agree_with_reachable() {
+        use rand::Rng;
+        let (g, free, mut rng) = with_obstacles(Family::Apartment, 3, 6, 2);
+        let (mut yes, mut no) = (0, 0);
+        for _ in 0..100 {
+            let from = g.center(free[rng.random_range(0..free.len())]);
+            let targets: Vec<(Vec2, f32)> = [0.5f32, 1.0, 2.0]
+                .iter()
+                .flat_map(|&d| {
+                    (0..8).map(move |k| (Vec2::from_angle(k as f32 * 0.785) * d, 2.0 * d))
+                })
+                .map(|(v, b)| (from + v, b))
+                .collect();
+            let mut out = [0.0; 24];
+            reachable_within(&g, from, &targets, true, &mut out);
+            for (&(t, b), o) in targets.iter().zip(out) {
+                assert_eq!(reachable(&g, from, t, b, true), o == 1.0);
+                (yes, no) = if o == 1.0 {
+                    (yes + 1, no)
+                } else {
+                    (yes, no + 1)
+                };
+            }
+        }
+        assert!(yes > 300 && no > 100, "{yes} reachable, {no} not");
     }
 
     #[test]

@@ -18,8 +18,9 @@ pub struct ObsIndex {
     pub privileged_peds: Option<usize>,
 }
 
-/// Info fields, always present, in this order; `target_reach` and `target_risk` follow when
-/// the config has `target_rings`.
+/// Info fields, always present, in this order; `target_reach`, `target_risk` and `target_xy`
+/// (where the targets lie: robot-frame x, y per target, the same every step) follow when the
+/// config has `target_rings`.
 pub const INFO_SEMANTIC: usize = 0;
 pub const INFO_CONTACT_MOVING: usize = 1;
 pub const INFO_CONTACT_STATIC: usize = 2;
@@ -28,6 +29,7 @@ pub const INFO_REACH: usize = 4;
 pub const INFO_GEO_DIST: usize = 5;
 pub const INFO_TARGET_REACH: usize = 6;
 pub const INFO_TARGET_RISK: usize = 7;
+pub const INFO_TARGET_XY: usize = 8;
 
 pub fn observation_space(cfg: &NavConfig) -> (ObsSpace, ObsIndex) {
     let n = cfg.resolution;
@@ -110,6 +112,7 @@ pub fn info_space(cfg: &NavConfig) -> ObsSpace {
         for name in ["target_reach", "target_risk"] {
             fields.push(FieldSpec::new(name, &[targets], DType::F32).bounded(0.0, 1.0));
         }
+        fields.push(FieldSpec::new("target_xy", &[targets, 2], DType::F32));
     }
     ObsSpace::new(fields)
 }
