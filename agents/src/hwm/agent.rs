@@ -1,36 +1,40 @@
 //! The HWM agent: encoder → {global model + GAT, local model} → safety-aggregated high-level
 //! sub-goal choice → low-level actions, with the composite loss of eq. 9.
+//!
+//! `act_rows` runs one step in the order of the method's figure; each step lives with its
+//! component: the encoder and the memory's advance here, the local model's in
+//! [`super::local_model`], the graph and the high level's in [`super::high_level`], eq. 7–8's
+//! weights in [`super::safety`], the low level's in [`super::policy`]. `evaluate` recomputes
+//! them on the stored rows for the update.
 
 use burn::prelude::*;
-use burn::tensor::IndexingUpdateOp;
 use hwmrl_envs::{Actions, Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
 
 use super::config::HwmConfig;
 use super::consistency::consistency_loss;
-use super::directions::{self, NUM_DIRECTIONS};
+use super::directions::NUM_DIRECTIONS;
 use super::global_model::{semantic_classes, semantic_loss, GlobalModel};
 use super::graph::{node_feature_len, TopoGraph, GOAL_NODE};
 use super::high_level::{HighInput, HighStep};
 use super::labels::{label_fields, rollout_label_batches, LabelSources};
 pub use super::layout::HwmError;
 use super::layout::Layout;
-use super::local_model::{target_features, LocalModel, LocalPrediction, TargetScores};
+use super::local_model::{LocalModel, LocalStep};
 use super::losses::{latent_loss, reach_loss, risk_loss};
 use super::memory::{EnvState, HwmMemory};
-use super::policy::{HighHead, LowHead, DIST_SCALE};
-use super::safety::{aggregate, feasibility_error, Adapt, AdaptiveWeights, RiskErrors};
+use super::policy::{HighHead, LowHead};
+use super::safety::{feasibility_error, Adapt, AdaptiveWeights, RiskErrors};
 use super::trace::TraceStep;
-use crate::activation::sigmoid;
 use crate::agent::{
     Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,
 };
-use crate::distribution::{choose, log_prob_entropy};
+use crate::distribution::log_prob_entropy;
 use crate::encoder::Encoder;
 use crate::spaces::Spaces;
-use crate::tensor::{device_of, field_tensor, int_tensor, to_vec};
+use crate::tensor::{device_of, field_tensor, to_vec};
 
 /// Logit of a padded or non-candidate node.
-const MASKED: f32 = -1e9;
+pub(super) const MASKED: f32 = -1e9;
 
 #[derive(Module, Debug)]
 pub struct HwmAgent {
@@ -48,26 +52,6 @@ pub struct HwmAgent {
     pub(super) extras: ObsSpace,
 }
 
-/// The high level's outputs for `rows` steps.
-pub(super) struct HighOut {
-    pub q_h: Tensor<2>,
-    /// r̂, q̂ at each node (with a local model).
-    pub risk: Option<Tensor<2>>,
-    pub feasibility: Option<Tensor<2>>,
-    pub logits: Tensor<2>,
-    pub value: Tensor<1>,
-}
-
-/// The padded graphs of `rows` steps as tensors.
-struct GraphBatch {
-    nodes: Tensor<3>,
-    adjacency: Tensor<3>,
-    node_mask: Tensor<2>,
-    candidates: Tensor<2>,
-    /// Each node's place for the local model's heads: `[rows, N, 3]`.
-    places: Tensor<3>,
-}
-
 /// A shorter-lived handle on the sampling RNG, so `act` can sample twice.
 fn reborrow<'a>(rng: &'a mut Option<&mut dyn rand::RngCore>) -> Option<&'a mut dyn rand::RngCore> {
     match rng {
@@ -80,7 +64,7 @@ pub(super) fn f32s(batch: &ObsBatch, i: usize) -> Vec<f32> {
     batch.fields[i].to_f32()
 }
 
-fn tensor2(values: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+pub(super) fn tensor2(values: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(values, [rows, cols]), device)
 }
 
@@ -179,11 +163,11 @@ impl HwmAgent {
         self.encoder.hidden()
     }
 
-    fn d_step(&self) -> usize {
+    pub(super) fn d_step(&self) -> usize {
         self.dz() + self.layout.d_action
     }
 
-    fn d_node(&self) -> usize {
+    pub(super) fn d_node(&self) -> usize {
         node_feature_len(self.dz(), self.cfg.num_categories)
     }
 
@@ -217,159 +201,6 @@ impl HwmAgent {
             weights: AdaptiveWeights::new(&self.cfg),
             risk_errors: RiskErrors::default(),
             feasibility: Vec::new(),
-        }
-    }
-
-    /// The local model over the stored window `[rows, L * d_step]` and the current step.
-    fn predict_local(
-        &self,
-        lm: &LocalModel,
-        window: Tensor<2>,
-        z: Tensor<2>,
-        prev_action: Tensor<2>,
-    ) -> LocalPrediction {
-        let w = self.d_step();
-        let mut steps: Vec<Tensor<2>> = (0..self.cfg.history)
-            .map(|i| window.clone().narrow(1, i * w, w))
-            .collect();
-        steps.push(Tensor::cat(vec![z, prev_action], 1));
-        lm.forward(steps)
-    }
-
-    /// The local model's q̂ and r̂ at the targets of the env's rings (`target_xy` of `info`).
-    fn at_targets(&self, lm: &LocalModel, p: &LocalPrediction, info: &ObsBatch) -> TargetScores {
-        let xy = f32s(info, self.layout.target_xy);
-        let t = xy.len() / 2 / info.batch;
-        let range = self.cfg.local_range;
-        let places: Vec<f32> = xy
-            .chunks(2)
-            .flat_map(|p| target_features(p[0].hypot(p[1]), p[1].atan2(p[0]), range))
-            .collect();
-        let places =
-            tensor2(places, info.batch * t, 3, &device_of(self)).reshape([info.batch, t, 3]);
-        lm.score(p.state.clone(), places)
-    }
-
-    /// The high level on `rows` of a batch: their states, local predictions, goals (from
-    /// `obs`), padded graphs and α, β (from `extras`).
-    pub(super) fn high_forward(
-        &self,
-        rows: &[usize],
-        state: Tensor<2>,
-        local: Option<&LocalPrediction>,
-        obs: &ObsBatch,
-        extras: &ObsBatch,
-    ) -> Option<HighOut> {
-        let (global, high) = (self.global.as_ref()?, self.high.as_ref()?);
-        let device = device_of(self);
-        let idx = int_tensor(rows, &device);
-        let pick = |x: Tensor<2>| x.select(0, idx.clone());
-        let (state, goal) = (
-            pick(state),
-            pick(field_tensor(obs, self.encoder.fields().goal, 1.0, &device)),
-        );
-        let weight =
-            |name| pick(field_tensor(extras, self.extra(name), 1.0, &device)).squeeze_dim::<1>(1);
-        let (alpha, beta) = (weight("alpha"), weight("beta"));
-        let g = self.graph_batch(&extras.select_rows(rows), rows.len(), &device);
-        let local = local.map(|p| p.rows(idx.clone()));
-        let local = local.as_ref();
-        let h = global.embed(g.nodes, g.adjacency);
-        let q_h = high.q_values(h.clone(), goal);
-        let at_nodes = self.local.as_ref().zip(local).map(|(lm, p)| {
-            let s = lm.score(p.state.clone(), g.places.clone());
-            (sigmoid(s.risk), sigmoid(s.feasibility))
-        });
-        let (risk, feasibility) = at_nodes.unzip();
-        let score = match (&risk, &feasibility) {
-            (Some(r), Some(f)) if self.cfg.safety_aggregation => {
-                aggregate(q_h.clone(), r.clone(), f.clone(), alpha, beta)
-            }
-            _ => q_h.clone(),
-        };
-        let logits = score + (g.candidates.neg() + 1.0) * MASKED;
-        let value = high.value(state, h, g.node_mask);
-        Some(HighOut {
-            q_h,
-            risk,
-            feasibility,
-            logits,
-            value,
-        })
-    }
-
-    /// The low level's input: state, sub-goal (dist, cos, sin; raw) and detached local outputs.
-    fn low_input(
-        &self,
-        state: Tensor<2>,
-        subgoal: Tensor<2>,
-        local: Option<&LocalPrediction>,
-    ) -> Tensor<2> {
-        let dist = subgoal.clone().narrow(1, 0, 1) / DIST_SCALE;
-        let mut parts = vec![state, dist, subgoal.narrow(1, 1, 2)];
-        if let Some(p) = local {
-            parts.push(sigmoid(p.feasibility.clone().detach()));
-            parts.push(sigmoid(p.risk.clone().detach()));
-        }
-        Tensor::cat(parts, 1)
-    }
-
-    /// The high head's PPO terms. It decided on few steps (every M, or on an event) and only
-    /// those enter its loss, so its graph, GAT and Q_h run on those rows alone; the other rows
-    /// are zeros.
-    fn high_eval(
-        &self,
-        batch: &TrainBatch,
-        h: Tensor<2>,
-        local: Option<&LocalPrediction>,
-    ) -> HeadEval {
-        let (device, rows) = (device_of(self), batch.len());
-        let acted: Vec<usize> = (0..rows).filter(|&i| batch.acted[0][i]).collect();
-        let idx = int_tensor(&acted, &device);
-        let spread = |x: Option<Tensor<1>>| {
-            let zeros = Tensor::zeros([rows], &device);
-            match x {
-                Some(x) => zeros.select_assign(0, idx.clone(), x, IndexingUpdateOp::Add),
-                None => zeros,
-            }
-        };
-        if acted.is_empty() {
-            return HeadEval {
-                log_prob: spread(None),
-                entropy: spread(None),
-                value: spread(None),
-            };
-        }
-        let out = self
-            .high_forward(&acted, h, local, &batch.obs, &batch.extras)
-            .expect("global model and high head");
-        let chosen: Vec<usize> = acted.iter().map(|&i| batch.actions[0][i]).collect();
-        let (log_prob, entropy) = log_prob_entropy(out.logits, &chosen);
-        HeadEval {
-            log_prob: spread(Some(log_prob)),
-            entropy: spread(Some(entropy)),
-            value: spread(Some(out.value)),
-        }
-    }
-
-    fn graph_batch(&self, extras: &ObsBatch, rows: usize, device: &Device) -> GraphBatch {
-        let n = self.cfg.max_nodes;
-        let get = |name: &str| f32s(extras, self.extra(name));
-        let range = self.cfg.local_range;
-        let places: Vec<f32> = get("node_rel")
-            .chunks(2)
-            .flat_map(|p| target_features(p[0], p[1], range))
-            .collect();
-        GraphBatch {
-            nodes: tensor2(get("nodes"), rows * n, self.d_node(), device).reshape([
-                rows,
-                n,
-                self.d_node(),
-            ]),
-            adjacency: tensor2(get("adj"), rows * n, n, device).reshape([rows, n, n]),
-            node_mask: tensor2(get("node_mask"), rows, n, device),
-            candidates: tensor2(get("cand_mask"), rows, n, device),
-            places: tensor2(places, rows * n, 3, device).reshape([rows, n, 3]),
         }
     }
 
@@ -421,29 +252,8 @@ impl HwmAgent {
             &mut extras,
             reborrow(&mut rng),
         );
-        let sub_dir: Vec<usize> = high
-            .subgoals
-            .iter()
-            .map(|s| directions::nearest(s.bearing))
-            .collect();
-        let at_sub = |v: Option<&Vec<f32>>| -> Vec<f32> {
-            sub_dir
-                .iter()
-                .enumerate()
-                .map(|(e, &d)| v.map_or(0.0, |v| v[e * NUM_DIRECTIONS + d]))
-                .collect()
-        };
-        let (risk_pred, feas_pred) = (
-            at_sub(local.as_ref().map(|l| &l.risk)),
-            at_sub(local.as_ref().map(|l| &l.feasibility)),
-        );
-        if let (Adapt::Errors, Some(l)) = (self.cfg.adapt, &local) {
-            for (e, st) in memory.envs.iter_mut().enumerate() {
-                st.risk_errors.predict(risk_pred[e]);
-                st.feasibility =
-                    l.feasibility[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS].to_vec();
-            }
-        }
+        // What the local model expects toward each sub-goal; eq. 8's errors grade it later.
+        let (risk_pred, feas_pred) = self.toward_subgoals(&high.subgoals, local.as_ref(), memory);
         let pose = f32s(obs, self.encoder.fields().pose);
         memory.trace = finish_trace(
             high.trace,
@@ -499,22 +309,6 @@ impl HwmAgent {
         }
     }
 
-    /// Eq. 6 on the stored windows and this step, with r̂ and q̂ per direction on the host.
-    fn local_step(&self, step: &Step, extras: &ObsBatch) -> Option<LocalStep> {
-        let lm = self.local.as_ref()?;
-        let device = device_of(self);
-        let rows = step.z.len() / self.dz();
-        let window = field_tensor(extras, self.extra("window"), 1.0, &device)
-            .reshape([rows, self.cfg.history * self.d_step()]);
-        let prediction = self.predict_local(lm, window, step.h.clone(), step.prev_action.clone());
-        Some(LocalStep {
-            risk: to_vec(sigmoid(prediction.risk.clone())),
-            feasibility: to_vec(sigmoid(prediction.feasibility.clone())),
-            latents: to_vec(prediction.latents.clone()),
-            prediction,
-        })
-    }
-
     /// Each env's memory after this step: the recurrent state, the local window, the latent
     /// prediction of the next step and, for eq. 8's surprise variant, α and β.
     fn advance(&self, step: &Step, local: Option<&LocalStep>, memory: &mut HwmMemory) {
@@ -539,57 +333,6 @@ impl HwmAgent {
             st.window.extend_from_slice(ze);
             st.window
                 .extend_from_slice(&step.prev_actions[e * da..(e + 1) * da]);
-        }
-    }
-
-    /// α and β of every env, stored for the update (eq. 7 is recomputed there).
-    fn store_weights(&self, memory: &HwmMemory, extras: &mut ObsBatch) -> (Vec<f32>, Vec<f32>) {
-        let alpha: Vec<f32> = memory.envs.iter().map(|s| s.weights.alpha).collect();
-        let beta: Vec<f32> = memory.envs.iter().map(|s| s.weights.beta).collect();
-        self.put(extras, "alpha", alpha.clone());
-        self.put(extras, "beta", beta.clone());
-        (alpha, beta)
-    }
-
-    /// The goal observation per env: (distance, bearing).
-    fn goal_of(&self, obs: &ObsBatch) -> Vec<(f32, f32)> {
-        let (goal, dg) = (f32s(obs, self.encoder.fields().goal), self.layout.d_goal);
-        (0..obs.batch)
-            .map(|e| {
-                let (d, c, s) = (goal[e * dg], goal[e * dg + 1], goal[e * dg + 2]);
-                (d, s.atan2(c))
-            })
-            .collect()
-    }
-
-    /// The low level: its action toward each env's sub-goal, from the state and the local
-    /// model's outputs; stores the sub-goal for the update.
-    fn low_step(
-        &self,
-        step: &Step,
-        subgoals: &[Subgoal],
-        local: Option<&LocalStep>,
-        extras: &mut ObsBatch,
-        rng: Option<&mut dyn rand::RngCore>,
-    ) -> HeadAct {
-        let rows = subgoals.len();
-        let sub: Vec<f32> = subgoals
-            .iter()
-            .flat_map(|s| [s.dist, s.bearing.cos(), s.bearing.sin()])
-            .collect();
-        self.put(extras, "subgoal", sub.clone());
-        let low_in = self.low_input(
-            step.h.clone(),
-            tensor2(sub, rows, 3, &device_of(self)),
-            local.map(|l| &l.prediction),
-        );
-        let (logits, value) = self.low.forward(low_in);
-        let (action, log_prob) = choose(&to_vec(logits), self.layout.num_actions, rng);
-        HeadAct {
-            acted: vec![true; rows],
-            action,
-            log_prob,
-            value: to_vec(value),
         }
     }
 }
@@ -635,14 +378,6 @@ pub(super) struct Step {
     pub z: Vec<f32>,
     pub prev_action: Tensor<2>,
     pub prev_actions: Vec<f32>,
-}
-
-/// The local model's outputs of one step; r̂, q̂ as probabilities per env and direction.
-pub(super) struct LocalStep {
-    pub prediction: LocalPrediction,
-    pub risk: Vec<f32>,
-    pub feasibility: Vec<f32>,
-    pub latents: Vec<f32>,
 }
 
 /// Where the sub-goal lies for one env at one step.

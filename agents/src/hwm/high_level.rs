@@ -1,19 +1,29 @@
 //! The high level's step at act time: each env's graph takes the step's sighting (eq. 5's
 //! inputs), the envs that must decide score their candidates (eq. 7) and sample a sub-goal,
-//! and the padded graphs are stored for the update.
+//! and the padded graphs are stored for the update, where the same networks run again on the
+//! rows that decided ([`HwmAgent::high_forward`], [`HwmAgent::high_eval`]).
 
 use hwmrl_envs::ObsBatch;
 
-use super::agent::{f32s, HwmAgent, LocalStep, Step, Subgoal};
+use burn::prelude::*;
+use burn::tensor::IndexingUpdateOp;
+
+use super::agent::{f32s, tensor2, HwmAgent, Step, Subgoal, MASKED};
 use super::directions::{self, NUM_DIRECTIONS};
 use super::global_model::GlobalModel;
 use super::graph::{Padded, Sighting, GOAL_NODE};
+use super::local_model::{target_features, LocalPrediction, LocalStep};
 use super::memory::HwmMemory;
 use super::policy::needs_decision;
+use super::safety::aggregate;
 use super::trace::TraceStep;
+use crate::activation::sigmoid;
 use crate::agent::HeadAct;
+use crate::agent::{HeadEval, TrainBatch};
+use crate::distribution::log_prob_entropy;
 use crate::distribution::{choose, log_normaliser};
 use crate::tensor::to_vec;
+use crate::tensor::{device_of, field_tensor, int_tensor};
 
 /// What the high level reads at one step.
 pub(super) struct HighInput<'a> {
@@ -274,6 +284,141 @@ impl HwmAgent {
             head: Some(act),
             subgoals,
             trace,
+        }
+    }
+}
+
+/// The high level's outputs for `rows` steps.
+pub(super) struct HighOut {
+    pub q_h: Tensor<2>,
+    /// r̂, q̂ at each node (with a local model).
+    pub risk: Option<Tensor<2>>,
+    pub feasibility: Option<Tensor<2>>,
+    pub logits: Tensor<2>,
+    pub value: Tensor<1>,
+}
+
+/// The padded graphs of `rows` steps as tensors.
+pub(super) struct GraphBatch {
+    nodes: Tensor<3>,
+    adjacency: Tensor<3>,
+    node_mask: Tensor<2>,
+    candidates: Tensor<2>,
+    /// Each node's place for the local model's heads: `[rows, N, 3]`.
+    places: Tensor<3>,
+}
+
+/// The high level's networks on stored rows: eq. 5's GAT, Q_h and eq. 7.
+impl HwmAgent {
+    /// The high level on `rows` of a batch: their states, local predictions, goals (from
+    /// `obs`), padded graphs and α, β (from `extras`).
+    pub(super) fn high_forward(
+        &self,
+        rows: &[usize],
+        state: Tensor<2>,
+        local: Option<&LocalPrediction>,
+        obs: &ObsBatch,
+        extras: &ObsBatch,
+    ) -> Option<HighOut> {
+        let (global, high) = (self.global.as_ref()?, self.high.as_ref()?);
+        let device = device_of(self);
+        let idx = int_tensor(rows, &device);
+        let pick = |x: Tensor<2>| x.select(0, idx.clone());
+        let (state, goal) = (
+            pick(state),
+            pick(field_tensor(obs, self.encoder.fields().goal, 1.0, &device)),
+        );
+        let weight =
+            |name| pick(field_tensor(extras, self.extra(name), 1.0, &device)).squeeze_dim::<1>(1);
+        let (alpha, beta) = (weight("alpha"), weight("beta"));
+        let g = self.graph_batch(&extras.select_rows(rows), rows.len(), &device);
+        let local = local.map(|p| p.rows(idx.clone()));
+        let local = local.as_ref();
+        let h = global.embed(g.nodes, g.adjacency);
+        let q_h = high.q_values(h.clone(), goal);
+        let at_nodes = self.local.as_ref().zip(local).map(|(lm, p)| {
+            let s = lm.score(p.state.clone(), g.places.clone());
+            (sigmoid(s.risk), sigmoid(s.feasibility))
+        });
+        let (risk, feasibility) = at_nodes.unzip();
+        let score = match (&risk, &feasibility) {
+            (Some(r), Some(f)) if self.cfg.safety_aggregation => {
+                aggregate(q_h.clone(), r.clone(), f.clone(), alpha, beta)
+            }
+            _ => q_h.clone(),
+        };
+        let logits = score + (g.candidates.neg() + 1.0) * MASKED;
+        let value = high.value(state, h, g.node_mask);
+        Some(HighOut {
+            q_h,
+            risk,
+            feasibility,
+            logits,
+            value,
+        })
+    }
+
+    /// The high head's PPO terms. It decided on few steps (every M, or on an event) and only
+    /// those enter its loss, so its graph, GAT and Q_h run on those rows alone; the other rows
+    /// are zeros.
+    pub(super) fn high_eval(
+        &self,
+        batch: &TrainBatch,
+        h: Tensor<2>,
+        local: Option<&LocalPrediction>,
+    ) -> HeadEval {
+        let (device, rows) = (device_of(self), batch.len());
+        let acted: Vec<usize> = (0..rows).filter(|&i| batch.acted[0][i]).collect();
+        let idx = int_tensor(&acted, &device);
+        let spread = |x: Option<Tensor<1>>| {
+            let zeros = Tensor::zeros([rows], &device);
+            match x {
+                Some(x) => zeros.select_assign(0, idx.clone(), x, IndexingUpdateOp::Add),
+                None => zeros,
+            }
+        };
+        if acted.is_empty() {
+            return HeadEval {
+                log_prob: spread(None),
+                entropy: spread(None),
+                value: spread(None),
+            };
+        }
+        let out = self
+            .high_forward(&acted, h, local, &batch.obs, &batch.extras)
+            .expect("global model and high head");
+        let chosen: Vec<usize> = acted.iter().map(|&i| batch.actions[0][i]).collect();
+        let (log_prob, entropy) = log_prob_entropy(out.logits, &chosen);
+        HeadEval {
+            log_prob: spread(Some(log_prob)),
+            entropy: spread(Some(entropy)),
+            value: spread(Some(out.value)),
+        }
+    }
+
+    pub(super) fn graph_batch(
+        &self,
+        extras: &ObsBatch,
+        rows: usize,
+        device: &Device,
+    ) -> GraphBatch {
+        let n = self.cfg.max_nodes;
+        let get = |name: &str| f32s(extras, self.extra(name));
+        let range = self.cfg.local_range;
+        let places: Vec<f32> = get("node_rel")
+            .chunks(2)
+            .flat_map(|p| target_features(p[0], p[1], range))
+            .collect();
+        GraphBatch {
+            nodes: tensor2(get("nodes"), rows * n, self.d_node(), device).reshape([
+                rows,
+                n,
+                self.d_node(),
+            ]),
+            adjacency: tensor2(get("adj"), rows * n, n, device).reshape([rows, n, n]),
+            node_mask: tensor2(get("node_mask"), rows, n, device),
+            candidates: tensor2(get("cand_mask"), rows, n, device),
+            places: tensor2(places, rows * n, 3, device).reshape([rows, n, 3]),
         }
     }
 }

@@ -12,6 +12,7 @@
 use burn::nn::Linear;
 use burn::prelude::*;
 use burn::tensor::activation::relu;
+use hwmrl_envs::ObsBatch;
 
 use super::directions::{self, NUM_DIRECTIONS};
 
@@ -23,8 +24,11 @@ pub const PROBE_DISTANCE: f32 = 1.0;
 pub fn target_features(dist: f32, bearing: f32, range: f32) -> [f32; 3] {
     [dist.min(range) / range, bearing.cos(), bearing.sin()]
 }
+use super::agent::{f32s, tensor2, HwmAgent, Step};
+use crate::activation::sigmoid;
 use crate::gru::GruCell;
 use crate::init::{linear, HIDDEN_GAIN};
+use crate::tensor::{device_of, field_tensor, to_vec};
 
 #[derive(Module, Debug)]
 pub struct LocalModel {
@@ -143,5 +147,67 @@ impl LocalModel {
             feasibility: out.clone().narrow(2, 0, 1).reshape([rows, t]),
             risk: out.narrow(2, 1, 1).reshape([rows, t]),
         }
+    }
+}
+
+/// The local model's outputs of one step; r̂, q̂ as probabilities per env and direction.
+pub(super) struct LocalStep {
+    pub prediction: LocalPrediction,
+    pub risk: Vec<f32>,
+    pub feasibility: Vec<f32>,
+    pub latents: Vec<f32>,
+}
+
+/// The agent's use of its local model at act time and in the update.
+impl HwmAgent {
+    /// The local model over the stored window `[rows, L * d_step]` and the current step.
+    pub(super) fn predict_local(
+        &self,
+        lm: &LocalModel,
+        window: Tensor<2>,
+        z: Tensor<2>,
+        prev_action: Tensor<2>,
+    ) -> LocalPrediction {
+        let w = self.d_step();
+        let mut steps: Vec<Tensor<2>> = (0..self.cfg.history)
+            .map(|i| window.clone().narrow(1, i * w, w))
+            .collect();
+        steps.push(Tensor::cat(vec![z, prev_action], 1));
+        lm.forward(steps)
+    }
+
+    /// The local model's q̂ and r̂ at the targets of the env's rings (`target_xy` of `info`).
+    pub(super) fn at_targets(
+        &self,
+        lm: &LocalModel,
+        p: &LocalPrediction,
+        info: &ObsBatch,
+    ) -> TargetScores {
+        let xy = f32s(info, self.layout.target_xy);
+        let t = xy.len() / 2 / info.batch;
+        let range = self.cfg.local_range;
+        let places: Vec<f32> = xy
+            .chunks(2)
+            .flat_map(|p| target_features(p[0].hypot(p[1]), p[1].atan2(p[0]), range))
+            .collect();
+        let places =
+            tensor2(places, info.batch * t, 3, &device_of(self)).reshape([info.batch, t, 3]);
+        lm.score(p.state.clone(), places)
+    }
+
+    /// Eq. 6 on the stored windows and this step, with r̂ and q̂ per direction on the host.
+    pub(super) fn local_step(&self, step: &Step, extras: &ObsBatch) -> Option<LocalStep> {
+        let lm = self.local.as_ref()?;
+        let device = device_of(self);
+        let rows = step.z.len() / self.dz();
+        let window = field_tensor(extras, self.extra("window"), 1.0, &device)
+            .reshape([rows, self.cfg.history * self.d_step()]);
+        let prediction = self.predict_local(lm, window, step.h.clone(), step.prev_action.clone());
+        Some(LocalStep {
+            risk: to_vec(sigmoid(prediction.risk.clone())),
+            feasibility: to_vec(sigmoid(prediction.feasibility.clone())),
+            latents: to_vec(prediction.latents.clone()),
+            prediction,
+        })
     }
 }

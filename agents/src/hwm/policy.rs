@@ -4,11 +4,18 @@
 //! position and the local model's (detached) predictions.
 
 use burn::prelude::*;
+use hwmrl_envs::ObsBatch;
 
+use super::agent::{f32s, tensor2, HwmAgent, Step, Subgoal};
 use super::config::HwmConfig;
+use super::local_model::{LocalPrediction, LocalStep};
+use crate::activation::sigmoid;
+use crate::agent::HeadAct;
+use crate::distribution::choose;
 use crate::init::{POLICY_GAIN, VALUE_GAIN};
 use crate::mlp::{Activation, Mlp};
 use crate::prior::ActionPrior;
+use crate::tensor::{device_of, to_vec};
 
 /// Distances enter the networks divided by this.
 pub const DIST_SCALE: f32 = 10.0;
@@ -117,6 +124,67 @@ pub fn needs_decision(
         || !candidate
         || dist < cfg.reach_radius
         || feasibility.is_some_and(|f| f < cfg.blocked_below)
+}
+
+/// The low level at act time and in the update.
+impl HwmAgent {
+    /// The low level's input: state, sub-goal (dist, cos, sin; raw) and detached local outputs.
+    pub(super) fn low_input(
+        &self,
+        state: Tensor<2>,
+        subgoal: Tensor<2>,
+        local: Option<&LocalPrediction>,
+    ) -> Tensor<2> {
+        let dist = subgoal.clone().narrow(1, 0, 1) / DIST_SCALE;
+        let mut parts = vec![state, dist, subgoal.narrow(1, 1, 2)];
+        if let Some(p) = local {
+            parts.push(sigmoid(p.feasibility.clone().detach()));
+            parts.push(sigmoid(p.risk.clone().detach()));
+        }
+        Tensor::cat(parts, 1)
+    }
+
+    /// The goal observation per env: (distance, bearing).
+    pub(super) fn goal_of(&self, obs: &ObsBatch) -> Vec<(f32, f32)> {
+        let (goal, dg) = (f32s(obs, self.encoder.fields().goal), self.layout.d_goal);
+        (0..obs.batch)
+            .map(|e| {
+                let (d, c, s) = (goal[e * dg], goal[e * dg + 1], goal[e * dg + 2]);
+                (d, s.atan2(c))
+            })
+            .collect()
+    }
+
+    /// The low level: its action toward each env's sub-goal, from the state and the local
+    /// model's outputs; stores the sub-goal for the update.
+    pub(super) fn low_step(
+        &self,
+        step: &Step,
+        subgoals: &[Subgoal],
+        local: Option<&LocalStep>,
+        extras: &mut ObsBatch,
+        rng: Option<&mut dyn rand::RngCore>,
+    ) -> HeadAct {
+        let rows = subgoals.len();
+        let sub: Vec<f32> = subgoals
+            .iter()
+            .flat_map(|s| [s.dist, s.bearing.cos(), s.bearing.sin()])
+            .collect();
+        self.put(extras, "subgoal", sub.clone());
+        let low_in = self.low_input(
+            step.h.clone(),
+            tensor2(sub, rows, 3, &device_of(self)),
+            local.map(|l| &l.prediction),
+        );
+        let (logits, value) = self.low.forward(low_in);
+        let (action, log_prob) = choose(&to_vec(logits), self.layout.num_actions, rng);
+        HeadAct {
+            acted: vec![true; rows],
+            action,
+            log_prob,
+            value: to_vec(value),
+        }
+    }
 }
 
 #[cfg(test)]

@@ -28,6 +28,13 @@ use serde::{Deserialize, Serialize};
 
 use std::collections::VecDeque;
 
+use hwmrl_envs::ObsBatch;
+
+use super::agent::{HwmAgent, Subgoal};
+use super::directions::{self, NUM_DIRECTIONS};
+use super::local_model::LocalStep;
+use super::memory::HwmMemory;
+
 use super::config::HwmConfig;
 
 /// Where eq. 8's error signal comes from.
@@ -142,6 +149,57 @@ pub fn feasibility_error(predicted: &[f32], labels: &[f32]) -> f32 {
         .map(|(q, y)| (q - y).abs())
         .sum::<f32>()
         / n
+}
+
+/// Eq. 8's bookkeeping in the agent.
+impl HwmAgent {
+    /// α and β of every env, stored for the update (eq. 7 is recomputed there).
+    pub(super) fn store_weights(
+        &self,
+        memory: &HwmMemory,
+        extras: &mut ObsBatch,
+    ) -> (Vec<f32>, Vec<f32>) {
+        let alpha: Vec<f32> = memory.envs.iter().map(|s| s.weights.alpha).collect();
+        let beta: Vec<f32> = memory.envs.iter().map(|s| s.weights.beta).collect();
+        self.put(extras, "alpha", alpha.clone());
+        self.put(extras, "beta", beta.clone());
+        (alpha, beta)
+    }
+
+    /// r̂ and q̂ at the probe nearest each env's sub-goal (its diagnostics); with `adapt:
+    /// errors` each env keeps them, and q̂ at every probe, for [`Agent::observe`] to grade.
+    ///
+    /// [`Agent::observe`]: crate::agent::Agent::observe
+    pub(super) fn toward_subgoals(
+        &self,
+        subgoals: &[Subgoal],
+        local: Option<&LocalStep>,
+        memory: &mut HwmMemory,
+    ) -> (Vec<f32>, Vec<f32>) {
+        let probe = |v: Option<&Vec<f32>>, e: usize, s: &Subgoal| {
+            v.map_or(0.0, |v| {
+                v[e * NUM_DIRECTIONS + directions::nearest(s.bearing)]
+            })
+        };
+        let (risk, feasibility): (Vec<f32>, Vec<f32>) = subgoals
+            .iter()
+            .enumerate()
+            .map(|(e, s)| {
+                (
+                    probe(local.map(|l| &l.risk), e, s),
+                    probe(local.map(|l| &l.feasibility), e, s),
+                )
+            })
+            .unzip();
+        if let (Adapt::Errors, Some(l)) = (self.cfg.adapt, local) {
+            for (e, st) in memory.envs.iter_mut().enumerate() {
+                st.risk_errors.predict(risk[e]);
+                st.feasibility =
+                    l.feasibility[e * NUM_DIRECTIONS..(e + 1) * NUM_DIRECTIONS].to_vec();
+            }
+        }
+        (risk, feasibility)
+    }
 }
 
 #[cfg(test)]
