@@ -182,17 +182,22 @@ fn weight_matrix(weight: &FlexTensor, s: &Shape) -> FlexTensor {
     weight.to_contiguous().reshape([s.c_out, s.patch()].into())
 }
 
-/// The forward pass; also returns the transposed im2col matrix the backward needs.
+/// The transposed im2col matrix [patch, rows] of `x`.
+fn im2col(x: &FlexTensor, s: &Shape) -> FlexTensor {
+    tensor(s.im2col(x.to_contiguous().storage()), [s.patch(), s.rows()])
+}
+
+/// The forward pass, and the shape the backward needs.
 fn forward(
     x: &FlexTensor,
     weight: &FlexTensor,
     bias: &FlexTensor,
     win: Window,
     act: Nonlinearity,
-) -> (FlexTensor, FlexTensor, Shape) {
+) -> (FlexTensor, Shape) {
     assert_eq!(x.dtype(), DType::F32, "conv: f32 only");
     let s = Shape::of(x, weight, win);
-    let col = tensor(s.im2col(x.to_contiguous().storage()), [s.patch(), s.rows()]);
+    let col = im2col(x, &s);
     // z = W·col + b as [c_out, rows]: one product for the whole batch.
     let bias = bias.to_contiguous();
     let mut z: Vec<f32> = (bias.storage::<f32>().iter())
@@ -201,7 +206,7 @@ fn forward(
     matmul(&mut z, true, &weight_matrix(weight, &s), &col);
     act.apply(&mut z);
     let y = s.swap_outer(&z, s.c_out, s.batch);
-    (tensor(y, [s.batch, s.c_out, s.oh, s.ow]), col, s)
+    (tensor(y, [s.batch, s.c_out, s.oh, s.ow]), s)
 }
 
 #[backend_extension(Flex, Autodiff)]
@@ -235,12 +240,14 @@ struct ConvBackward {
 }
 
 impl Backward<Flex, 3> for ConvBackward {
-    /// The transposed im2col matrix, W and the output y.
+    /// The input x, W and the output y. The backward redoes x's im2col rather than keep it:
+    /// for a 3×3 kernel at stride 1 it is 9 times x, which held most of an update's memory at
+    /// 128² with the ResNet trunk; the copy is cheap next to the products.
     type State = (FlexTensor, FlexTensor, FlexTensor);
 
     fn backward(self, ops: Ops<Self::State, 3>, grads: &mut Gradients, _: &mut Checkpointer) {
         let [node_x, node_w, node_b] = ops.parents;
-        let (col, weight, y) = ops.state;
+        let (x, weight, y) = ops.state;
         let s = self.shape;
         let mut gy = owned(grads.consume::<Flex>(&ops.node));
         self.act.slope(gy.storage_mut::<f32>(), y.storage::<f32>());
@@ -252,7 +259,7 @@ impl Backward<Flex, 3> for ConvBackward {
         }
         let gz = tensor(gz, [s.c_out, s.rows()]);
         if let Some(node) = node_w {
-            let gw = product(&gz, &col.transpose(0, 1));
+            let gw = product(&gz, &im2col(&x, &s).transpose(0, 1));
             grads.register::<Flex>(node.id, gw.reshape([s.c_out, s.c_in, s.k, s.k].into()));
         }
         if let Some(node) = node_x {
@@ -273,13 +280,13 @@ impl<C: CheckpointStrategy> ConvOps for Autodiff<Flex, C> {
     ) -> FloatTensor<Self> {
         let nodes = [x.node(), weight.node(), bias.node()];
         let (xp, wp, bp) = (x.primitive(), weight.primitive(), bias.primitive());
-        let (y, col, shape) = forward(xp, wp, bp, win, act);
+        let (y, shape) = forward(xp, wp, bp, win, act);
         match (ConvBackward { act, shape })
             .prepare::<C>(nodes)
             .compute_bound()
             .stateful()
         {
-            OpsKind::Tracked(prep) => prep.finish((col, wp.clone(), y.clone()), y),
+            OpsKind::Tracked(prep) => prep.finish((xp.clone(), wp.clone(), y.clone()), y),
             OpsKind::UnTracked(prep) => prep.finish(y),
         }
     }

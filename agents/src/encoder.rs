@@ -9,6 +9,8 @@ use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Initializer, Linear, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
+use burn::tensor::module::max_pool2d;
+use burn::tensor::ops::MaxPoolOptions;
 use hwmrl_envs::{ObsBatch, ObsSpace};
 use serde::{Deserialize, Serialize};
 
@@ -222,6 +224,9 @@ impl BasicBlock {
 pub struct Cnn {
     convs: Vec<Conv2d>,
     blocks: Vec<BasicBlock>,
+    /// ResNet's 3×3 / 2 max-pool between the stem and the blocks.
+    #[module(skip)]
+    pool: bool,
 }
 
 impl Cnn {
@@ -238,11 +243,13 @@ impl Cnn {
                 let cnn = Self {
                     convs,
                     blocks: Vec::new(),
+                    pool: false,
                 };
                 (cnn, 32 * side(h) * side(w))
             }
             Backbone::Resnet18Trunc => {
-                // Stem: 7×7/2 conv (the 3×3/2 max-pool is folded into stage 2's stride).
+                // Stem: 7×7/2 conv and 3×3/2 max-pool, then stage 1 at /4 and stage 2 at /8, as
+                // in ResNet-18 (128² in: 128 × 16 × 16 out).
                 let convs = vec![conv(4, 64, 7, 2, device)];
                 let blocks = vec![
                     BasicBlock::new(64, 64, 1, device),
@@ -250,8 +257,12 @@ impl Cnn {
                     BasicBlock::new(64, 128, 2, device),
                     BasicBlock::new(128, 128, 1, device),
                 ];
-                let side = |s: usize| out_side(out_side(s, 7, 2), 3, 2);
-                let cnn = Self { convs, blocks };
+                let side = |s: usize| out_side(out_side(out_side(s, 7, 2), 3, 2), 3, 2);
+                let cnn = Self {
+                    convs,
+                    blocks,
+                    pool: true,
+                };
                 (cnn, 128 * side(h) * side(w))
             }
         }
@@ -260,6 +271,12 @@ impl Cnn {
     fn forward(&self, mut x: Tensor<4>) -> Tensor<2> {
         for c in &self.convs {
             x = conv_layer(c, x, Nonlinearity::Relu);
+        }
+        if self.pool {
+            let mut pool = MaxPoolOptions::new([3, 3]);
+            pool.stride = [2, 2];
+            pool.padding = [(1, 1), (1, 1)];
+            x = max_pool2d(x, pool);
         }
         for b in &self.blocks {
             x = b.forward(x);
@@ -341,5 +358,26 @@ impl Encoder {
         let mut parts = vec![visual, tanh(self.embed.forward(state))];
         parts.extend(self.track_state(obs, device));
         Tensor::cat(parts, 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// ResNet-18's strides: the stem and max-pool bring 128² to 32², stage 2 to 16².
+    #[test]
+    fn the_resnet_trunk_ends_at_an_eighth_of_the_input() {
+        let device = Device::flex();
+        let (cnn, flat) = Cnn::new(Backbone::Resnet18Trunc, 128, 128, &device);
+        assert_eq!(flat, 128 * 16 * 16);
+        let out = cnn.forward(Tensor::zeros([1, 4, 128, 128], &device));
+        assert_eq!(out.dims(), [1, flat]);
+        let (cnn, flat) = Cnn::new(Backbone::SmallCnn, 32, 32, &device);
+        assert_eq!(flat, 32 * 4 * 4);
+        assert_eq!(
+            cnn.forward(Tensor::zeros([2, 4, 32, 32], &device)).dims(),
+            [2, flat]
+        );
     }
 }
