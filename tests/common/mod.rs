@@ -18,7 +18,8 @@ pub fn workspace() -> PathBuf {
 }
 
 /// Every shipped config that is a whole experiment: `configs/*.yaml`, the env presets in
-/// `configs/envs/`, the ablations and the baselines (the other folders hold parts to include).
+/// `configs/envs/`, the ablations, the baselines and the paper's setting (the other folders
+/// hold parts to include).
 pub fn shipped_configs() -> Vec<PathBuf> {
     let mut paths = Vec::new();
     for dir in [
@@ -26,6 +27,7 @@ pub fn shipped_configs() -> Vec<PathBuf> {
         "configs/envs",
         "configs/ablations",
         "configs/baselines",
+        "configs/paper",
     ] {
         for entry in std::fs::read_dir(workspace().join(dir)).expect("configs folder") {
             let path = entry.expect("configs entry").path();
