@@ -9,12 +9,53 @@ pub const HIDDEN_GAIN: f64 = std::f64::consts::SQRT_2;
 pub const POLICY_GAIN: f64 = 0.01;
 pub const VALUE_GAIN: f64 = 1.0;
 
+/// Above this side, [`linear`] draws its orthogonal weights with a thin QR of its own.
+pub const THIN_QR_SIDE: usize = 4096;
+
 pub fn linear(d_in: usize, d_out: usize, gain: f64, device: &Device) -> Linear {
-    let weight = Initializer::Orthogonal { gain }.init([d_in, d_out], device);
+    let weight = if d_in.max(d_out) > THIN_QR_SIDE {
+        Param::from_tensor(thin_orthogonal(d_in, d_out, gain, device))
+    } else {
+        Initializer::Orthogonal { gain }.init([d_in, d_out], device)
+    };
     Linear {
         weight,
         bias: Some(Param::from_tensor(Tensor::zeros([d_out], device))),
     }
+}
+
+/// An orthogonal `[rows, cols]` matrix times `gain`, as burn's (and PyTorch's) orthogonal
+/// initialiser makes it — Q of the QR of a standard normal draw, its columns' signs set by R's
+/// diagonal — but by nalgebra's thin Householder QR on the host. burn's QR formed square
+/// matrices of the long side: for the 32,768 × 512 layer after the ResNet trunk at 128² it took
+/// 12.9 GB and minutes, on the first forward pass (parameters initialise lazily).
+pub fn thin_orthogonal(rows: usize, cols: usize, gain: f64, device: &Device) -> Tensor<2> {
+    use burn::tensor::Distribution;
+    let draw = Tensor::<2>::random([rows, cols], Distribution::Normal(0.0, 1.0), device);
+    let values = crate::tensor::to_vec(draw);
+    let tall = rows >= cols;
+    let (m, k) = if tall { (rows, cols) } else { (cols, rows) };
+    // Column-major m × k: the draw itself when wide (its transpose), transposed when tall.
+    let a = if tall {
+        nalgebra::DMatrix::from_row_slice(m, k, &values)
+    } else {
+        nalgebra::DMatrix::from_column_slice(m, k, &values)
+    };
+    let qr = a.qr();
+    let (mut q, r) = (qr.q(), qr.r());
+    for j in 0..k {
+        if r[(j, j)] < 0.0 {
+            q.column_mut(j).neg_mut();
+        }
+    }
+    q *= gain as f32;
+    // Back to row-major [rows, cols].
+    let out: Vec<f32> = if tall {
+        q.transpose().as_slice().to_vec()
+    } else {
+        q.as_slice().to_vec()
+    };
+    Tensor::from_data(TensorData::new(out, [rows, cols]), device)
 }
 
 /// Serialises seeded construction: burn's random initialisation draws from one process-global
@@ -60,6 +101,35 @@ impl burn::module::ModuleVisitor for Materialise {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// WᵀW = gain² I for a tall layer (and W Wᵀ for a wide one), the same from the same seed.
+    #[test]
+    fn thin_orthogonal_weights_are_orthogonal_and_seeded() {
+        let device = Device::flex();
+        for (rows, cols) in [(5000, 24), (24, 5000)] {
+            let draw = |seed| {
+                seeded(&device, seed, || {
+                    Ok::<_, ()>(linear(rows, cols, 2.0, &device))
+                })
+                .unwrap()
+                .weight
+                .val()
+            };
+            let w = draw(3);
+            assert_eq!(w.dims(), [rows, cols]);
+            let gram = if rows > cols {
+                w.clone().transpose().matmul(w.clone())
+            } else {
+                w.clone().matmul(w.clone().transpose())
+            };
+            let n = rows.min(cols);
+            let eye = Tensor::<2>::eye(n, &device) * 4.0;
+            let err = crate::tensor::to_vec((gram - eye).abs().max())[0];
+            assert!(err < 1e-3, "{rows}x{cols}: {err}");
+            assert_eq!(w.clone().into_data(), draw(3).into_data());
+            assert_ne!(w.into_data(), draw(4).into_data());
+        }
+    }
 
     fn weights(seed: u64) -> Vec<f32> {
         let device = Device::flex();
