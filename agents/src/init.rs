@@ -14,7 +14,21 @@ pub const THIN_QR_SIDE: usize = 4096;
 
 pub fn linear(d_in: usize, d_out: usize, gain: f64, device: &Device) -> Linear {
     let weight = if d_in.max(d_out) > THIN_QR_SIDE {
-        Param::from_tensor(thin_orthogonal(d_in, d_out, gain, device))
+        // Lazy, as burn's initialisers are: a config check that builds the agent pays nothing.
+        Param::uninitialized(
+            burn::module::ParamId::new(),
+            move |device, require_grad| {
+                let w = thin_orthogonal(d_in, d_out, gain, device);
+                if require_grad {
+                    w.require_grad()
+                } else {
+                    w
+                }
+            },
+            device.clone(),
+            true,
+            [d_in, d_out].into(),
+        )
     } else {
         Initializer::Orthogonal { gain }.init([d_in, d_out], device)
     };
