@@ -12,7 +12,7 @@ use super::agent::{f32s, tensor2, HwmAgent, Step, Subgoal, MASKED};
 use super::directions::{self, NUM_DIRECTIONS};
 use super::global_model::GlobalModel;
 use super::graph::{Padded, Sighting, GOAL_NODE};
-use super::local_model::{target_features, LocalPrediction, LocalStep};
+use super::local_model::{LocalPrediction, LocalStep};
 use super::memory::HwmMemory;
 use super::policy::needs_decision;
 use super::safety::aggregate;
@@ -304,8 +304,8 @@ pub(super) struct GraphBatch {
     adjacency: Tensor<3>,
     node_mask: Tensor<2>,
     candidates: Tensor<2>,
-    /// Each node's place for the local model's heads: `[rows, N, 3]`.
-    places: Tensor<3>,
+    /// Each node's (distance, bearing) from the robot: `[rows * N * 2]`.
+    relative: Vec<f32>,
 }
 
 /// The high level's networks on stored rows: eq. 5's GAT, Q_h and eq. 7.
@@ -337,7 +337,8 @@ impl HwmAgent {
         let h = global.embed(g.nodes, g.adjacency);
         let q_h = high.q_values(h.clone(), goal);
         let at_nodes = self.local.as_ref().zip(local).map(|(lm, p)| {
-            let s = lm.score(p.state.clone(), g.places.clone());
+            let nodes = g.relative.chunks(2).map(|r| (r[0], r[1]));
+            let s = lm.score(p.state.clone(), lm.places(nodes, rows.len(), &device));
             (sigmoid(s.risk), sigmoid(s.feasibility))
         });
         let (risk, feasibility) = at_nodes.unzip();
@@ -404,11 +405,6 @@ impl HwmAgent {
     ) -> GraphBatch {
         let n = self.cfg.max_nodes;
         let get = |name: &str| f32s(extras, self.extra(name));
-        let range = self.cfg.local_range;
-        let places: Vec<f32> = get("node_rel")
-            .chunks(2)
-            .flat_map(|p| target_features(p[0], p[1], range))
-            .collect();
         GraphBatch {
             nodes: tensor2(get("nodes"), rows * n, self.d_node(), device).reshape([
                 rows,
@@ -418,7 +414,7 @@ impl HwmAgent {
             adjacency: tensor2(get("adj"), rows * n, n, device).reshape([rows, n, n]),
             node_mask: tensor2(get("node_mask"), rows, n, device),
             candidates: tensor2(get("cand_mask"), rows, n, device),
-            places: tensor2(places, rows * n, 3, device).reshape([rows, n, 3]),
+            relative: get("node_rel"),
         }
     }
 }

@@ -14,21 +14,16 @@ use burn::prelude::*;
 use burn::tensor::activation::relu;
 use hwmrl_envs::ObsBatch;
 
+use super::agent::{f32s, HwmAgent, Step};
 use super::directions::{self, NUM_DIRECTIONS};
-
-/// The probes' distance (m): the env's `reach` label's (`reach_distance`, 1 m by default), so
-/// eq. 8's β compares like with like.
-pub const PROBE_DISTANCE: f32 = 1.0;
-
-/// What the heads read of a point at `dist` m and `bearing` rad in the robot frame.
-pub fn target_features(dist: f32, bearing: f32, range: f32) -> [f32; 3] {
-    [dist.min(range) / range, bearing.cos(), bearing.sin()]
-}
-use super::agent::{f32s, tensor2, HwmAgent, Step};
 use crate::activation::sigmoid;
 use crate::gru::GruCell;
 use crate::init::{linear, HIDDEN_GAIN};
 use crate::tensor::{device_of, field_tensor, to_vec};
+
+/// The probes' distance (m): the env's `reach` label's (`reach_distance`, 1 m by default), so
+/// eq. 8's β compares like with like.
+pub const PROBE_DISTANCE: f32 = 1.0;
 
 #[derive(Module, Debug)]
 pub struct LocalModel {
@@ -110,12 +105,8 @@ impl LocalModel {
         for x in steps {
             h = self.cell.forward(x, h);
         }
-        let probes: Vec<f32> = (0..NUM_DIRECTIONS)
-            .flat_map(|k| target_features(PROBE_DISTANCE, directions::angle(k), self.range))
-            .collect();
-        let probes =
-            Tensor::<3>::from_data(TensorData::new(probes, [1, NUM_DIRECTIONS, 3]), &device);
-        let at_probes = self.score(h.clone(), probes);
+        let probes = (0..NUM_DIRECTIONS).map(|k| (PROBE_DISTANCE, directions::angle(k)));
+        let at_probes = self.score(h.clone(), self.places(probes, 1, &device));
         LocalPrediction {
             latents: self.latent.forward(h.clone()),
             state: h,
@@ -124,8 +115,25 @@ impl LocalModel {
         }
     }
 
-    /// q̂ and r̂ of `state` `[rows, hidden]` at `targets` `[rows or 1, T, 3]` (each
-    /// [`target_features`]).
+    /// What the heads read of points given as (distance m, bearing rad) in the robot frame,
+    /// `rows` rows of them: `[rows, T, 3]`, the distance capped at `range` and scaled by it,
+    /// the bearing as its cosine and sine.
+    pub fn places(
+        &self,
+        points: impl IntoIterator<Item = (f32, f32)>,
+        rows: usize,
+        device: &Device,
+    ) -> Tensor<3> {
+        let r = self.range;
+        let v: Vec<f32> = points
+            .into_iter()
+            .flat_map(|(d, b)| [d.min(r) / r, b.cos(), b.sin()])
+            .collect();
+        let t = v.len() / 3 / rows.max(1);
+        Tensor::from_data(TensorData::new(v, [rows, t, 3]), device)
+    }
+
+    /// q̂ and r̂ of `state` `[rows, hidden]` at `targets` `[rows or 1, T, 3]` ([`Self::places`]).
     pub fn score(&self, state: Tensor<2>, targets: Tensor<3>) -> TargetScores {
         let [rows, size] = state.dims();
         let t = targets.dims()[1];
@@ -184,15 +192,11 @@ impl HwmAgent {
         info: &ObsBatch,
     ) -> TargetScores {
         let xy = f32s(info, self.layout.target_xy);
-        let t = xy.len() / 2 / info.batch;
-        let range = self.cfg.local_range;
-        let places: Vec<f32> = xy
-            .chunks(2)
-            .flat_map(|p| target_features(p[0].hypot(p[1]), p[1].atan2(p[0]), range))
-            .collect();
-        let places =
-            tensor2(places, info.batch * t, 3, &device_of(self)).reshape([info.batch, t, 3]);
-        lm.score(p.state.clone(), places)
+        let points = xy.chunks(2).map(|p| (p[0].hypot(p[1]), p[1].atan2(p[0])));
+        lm.score(
+            p.state.clone(),
+            lm.places(points, info.batch, &device_of(self)),
+        )
     }
 
     /// Eq. 6 on the stored windows and this step, with r̂ and q̂ per direction on the host.

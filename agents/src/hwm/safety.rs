@@ -23,19 +23,17 @@
 //!   α_{t+1} = clamp(α_t + η (e_t − ē_t))   (surprised → weigh risk more),
 //!   β_{t+1} = clamp(β_t − η (e_t − ē_t))   (surprised → trust q̂ less).
 
-use burn::prelude::*;
-use serde::{Deserialize, Serialize};
-
 use std::collections::VecDeque;
 
+use burn::prelude::*;
 use hwmrl_envs::ObsBatch;
+use serde::{Deserialize, Serialize};
 
 use super::agent::{HwmAgent, Subgoal};
+use super::config::HwmConfig;
 use super::directions::{self, NUM_DIRECTIONS};
 use super::local_model::LocalStep;
 use super::memory::HwmMemory;
-
-use super::config::HwmConfig;
 
 /// Where eq. 8's error signal comes from.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

@@ -53,9 +53,10 @@ pub fn reach_rings(
     with_obstacles: bool,
     out: &mut [f32],
 ) {
-    let targets: Vec<(Vec2, f32)> = dists
-        .iter()
-        .flat_map(|&d| reach_targets(pos, heading, d).map(|t| (t, d + detour)))
+    let budgets = dists.iter().flat_map(|&d| [d + detour; 8]);
+    let targets: Vec<(Vec2, f32)> = ring_targets(pos, heading, dists)
+        .into_iter()
+        .zip(budgets)
         .collect();
     reachable_within(grid, pos, &targets, with_obstacles, out);
 }

@@ -168,6 +168,16 @@ pub struct NavEnv {
     semantic: Vec<u8>,
     /// The current observation's reach and target labels, reported the same way.
     labels: ObsLabels,
+    /// `target_xy` of the config's rings (the same every step).
+    target_xy: Vec<f32>,
+}
+
+/// The robot-frame (x, y) of every ring target, flat.
+fn target_xy(cfg: &NavConfig) -> Vec<f32> {
+    labels::ring_targets(Vec2::ZERO, 0.0, &cfg.target_rings)
+        .into_iter()
+        .flat_map(|t| [t.x, t.y])
+        .collect()
 }
 
 /// The labels of one observation that describe its surroundings rather than the step's outcome.
@@ -220,6 +230,7 @@ impl NavEnv {
             ep: None,
             semantic: Vec::new(),
             labels: ObsLabels::default(),
+            target_xy: target_xy(cfg),
         })
     }
 
@@ -289,6 +300,7 @@ impl NavEnv {
             self.authored = load_authored(&cfg)?;
             self.world = None;
         }
+        self.target_xy = target_xy(&cfg);
         self.cfg = cfg;
         Ok(())
     }
@@ -671,12 +683,7 @@ impl Env for NavEnv {
                 INFO_GEO_DIST => f.f32()[0] = geo,
                 INFO_TARGET_REACH => f.f32().copy_from_slice(&self.labels.target_reach),
                 INFO_TARGET_RISK => f.f32().copy_from_slice(&self.labels.target_risk),
-                INFO_TARGET_XY => {
-                    let targets = labels::ring_targets(Vec2::ZERO, 0.0, &cfg.target_rings);
-                    for (out, t) in f.f32().chunks_mut(2).zip(targets) {
-                        out.copy_from_slice(&[t.x, t.y]);
-                    }
-                }
+                INFO_TARGET_XY => f.f32().copy_from_slice(&self.target_xy),
                 _ => {}
             }
         }

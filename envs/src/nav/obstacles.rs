@@ -345,9 +345,10 @@ impl Pedestrian {
     }
 
     /// Walk `speed * dt` along the route, one leg at a time, waiting rather than step within
-    /// `yield_gap` of the robot (stopping at it when that is 0) or into `others` (pedestrians); after `PATIENCE` steps of waiting
-    /// it turns back, so two pedestrians meeting in a corridor part again and a robot that
-    /// stands its ground is not pressed forever. Returns true when the walk ran into the robot.
+    /// `yield_gap` of the robot (stopping at it when that is 0) or into `others`
+    /// (pedestrians); after `PATIENCE` steps of waiting it turns back, so two pedestrians
+    /// meeting in a corridor part again and a robot that stands its ground is not pressed
+    /// forever. Returns true when the walk ran into the robot.
     /// `grid` is the one the pedestrian spawned on, for the legs still to plan.
     pub fn step(&mut self, dt: f32, robot: &Disc, others: &[Disc], grid: &NavGrid) -> bool {
         let start = self.disc.pos;
@@ -412,13 +413,15 @@ pub(crate) fn line_walker(from: Vec2, to: Vec2, speed: f32, radius: f32) -> Pede
 /// its turn (the earlier ones already moved). Returns true when one of them ran into the robot.
 pub fn step_all(peds: &mut [Pedestrian], dt: f32, robot: &Disc, grid: &NavGrid) -> bool {
     let mut touched = false;
+    let mut others = Vec::with_capacity(peds.len());
     for i in 0..peds.len() {
-        let others: Vec<Disc> = peds
-            .iter()
-            .enumerate()
-            .filter(|(j, _)| *j != i)
-            .map(|(_, p)| p.disc)
-            .collect();
+        others.clear();
+        others.extend(
+            peds.iter()
+                .enumerate()
+                .filter(|(j, _)| *j != i)
+                .map(|(_, p)| p.disc),
+        );
         touched |= peds[i].step(dt, robot, &others, grid);
     }
     touched

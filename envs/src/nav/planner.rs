@@ -606,12 +606,28 @@ mod tests {
         (g, free, rng)
     }
 
+    /// Asserts each batched answer `out[i]` against [`reachable`] of target `i` = (point,
+    /// budget) and counts the answers: `counts` = [reachable, not].
+    fn agree_with_reachable(
+        g: &NavGrid,
+        from: Vec2,
+        targets: &[(Vec2, f32)],
+        with: bool,
+        out: &[f32],
+        counts: &mut [usize; 2],
+    ) {
+        for (&(t, b), &o) in targets.iter().zip(out) {
+            assert_eq!(reachable(g, from, t, b, with), o == 1.0);
+            counts[usize::from(o != 1.0)] += 1;
+        }
+    }
+
     /// One search with a budget per target decides each as its own bounded search would.
     #[test]
     fn per_target_budgets_agree_with_reachable() {
         use rand::Rng;
         let (g, free, mut rng) = with_obstacles(Family::Apartment, 3, 6, 2);
-        let (mut yes, mut no) = (0, 0);
+        let mut counts = [0; 2];
         for _ in 0..100 {
             let from = g.center(free[rng.random_range(0..free.len())]);
             let targets: Vec<(Vec2, f32)> = [0.5f32, 1.0, 2.0]
@@ -623,15 +639,9 @@ mod tests {
                 .collect();
             let mut out = [0.0; 24];
             reachable_within(&g, from, &targets, true, &mut out);
-            for (&(t, b), o) in targets.iter().zip(out) {
-                assert_eq!(reachable(&g, from, t, b, true), o == 1.0);
-                (yes, no) = if o == 1.0 {
-                    (yes + 1, no)
-                } else {
-                    (yes, no + 1)
-                };
-            }
+            agree_with_reachable(&g, from, &targets, true, &out, &mut counts);
         }
+        let [yes, no] = counts;
         assert!(yes > 300 && no > 100, "{yes} reachable, {no} not");
     }
 
@@ -639,26 +649,21 @@ mod tests {
     fn batch_reach_agrees_with_reachable() {
         use rand::Rng;
         let (g, free, mut rng) = with_obstacles(Family::Hm3d, 5, 8, 1);
-        let (mut yes, mut no) = (0, 0);
+        let mut counts = [0; 2];
         for q in 0..200 {
             let from = g.center(free[rng.random_range(0..free.len())]);
             let (radius, budget) = [(1.0, 2.0), (0.6, 0.8), (1.5, 4.0)][q % 3];
             let targets: Vec<Vec2> = (0..8)
                 .map(|k| from + Vec2::from_angle(k as f32 * 0.785) * radius)
                 .collect();
+            let budgeted: Vec<(Vec2, f32)> = targets.iter().map(|&t| (t, budget)).collect();
             for with in [false, true] {
                 let mut out = [0.0; 8];
                 reachable_many(&g, from, &targets, budget, with, &mut out);
-                for (t, o) in targets.iter().zip(out) {
-                    assert_eq!(reachable(&g, from, *t, budget, with), o == 1.0);
-                    (yes, no) = if o == 1.0 {
-                        (yes + 1, no)
-                    } else {
-                        (yes, no + 1)
-                    };
-                }
+                agree_with_reachable(&g, from, &budgeted, with, &out, &mut counts);
             }
         }
+        let [yes, no] = counts;
         assert!(yes > 500 && no > 500, "{yes} reachable, {no} not");
     }
 
