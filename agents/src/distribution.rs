@@ -19,6 +19,17 @@ pub fn log_prob_entropy(logits: Tensor<2>, actions: &[usize]) -> (Tensor<1>, Ten
     (chosen, entropy)
 }
 
+/// A shorter-lived handle on the sampling RNG, so an agent's `act` can sample twice (two
+/// heads).
+pub fn reborrow<'a>(
+    rng: &'a mut Option<&mut dyn rand::RngCore>,
+) -> Option<&'a mut dyn rand::RngCore> {
+    match rng {
+        Some(r) => Some(&mut **r),
+        None => None,
+    }
+}
+
 /// Per row: an action (sampled with `rng`, or the arg-max when `rng` is `None`) and its
 /// log-probability. `logits` is [rows, n] row-major on the CPU.
 pub fn choose(

@@ -15,6 +15,7 @@ pub mod hwm;
 pub mod init;
 pub mod mapping;
 pub mod mlp;
+pub mod neural_slam;
 pub mod oracle;
 pub mod ppo_e2e;
 pub mod prior;

@@ -10,6 +10,7 @@ use crate::gru::{GruAgent, GruConfig};
 use crate::hwm::{HwmAgent, HwmConfig, HwmError};
 use crate::init::seeded;
 use crate::mlp::{MlpAgent, MlpConfig};
+use crate::neural_slam::{NeuralSlamAgent, NeuralSlamConfig, NeuralSlamError};
 use crate::oracle::{OracleAgent, OracleConfig, OracleError};
 use crate::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use crate::prior::ActionPrior;
@@ -27,6 +28,7 @@ pub enum AgentConfig {
     PpoE2e(PpoE2eConfig),
     SingleWm(SingleWmConfig),
     SemanticMapAstar(SemanticMapConfig),
+    NeuralSlam(NeuralSlamConfig),
     Oracle(OracleConfig),
 }
 
@@ -38,6 +40,7 @@ const NAMES: &[&str] = &[
     "ppo_e2e",
     "single_wm",
     "semantic_map_astar",
+    "neural_slam",
     "oracle",
 ];
 
@@ -50,6 +53,7 @@ impl<'de> Deserialize<'de> for AgentConfig {
             "hwm" => tagged::variant(rest).map(AgentConfig::Hwm),
             "single_wm" => tagged::variant(rest).map(AgentConfig::SingleWm),
             "semantic_map_astar" => tagged::variant(rest).map(AgentConfig::SemanticMapAstar),
+            "neural_slam" => tagged::variant(rest).map(AgentConfig::NeuralSlam),
             "oracle" => tagged::variant(rest).map(AgentConfig::Oracle),
             _ => tagged::variant(rest).map(AgentConfig::PpoE2e),
         }
@@ -83,6 +87,8 @@ pub enum BuildError {
     SingleWm(#[source] SingleWmError),
     #[error("agent `semantic_map_astar` does not fit this env: {0}")]
     SemanticMapAstar(#[source] EncoderError),
+    #[error("agent `neural_slam` does not fit this env: {0}")]
+    NeuralSlam(#[source] NeuralSlamError),
     #[error("agent `oracle` does not fit this env: {0}")]
     Oracle(#[source] OracleError),
 }
@@ -97,7 +103,8 @@ impl BuildError {
         let encoder = match self {
             BuildError::Hwm(HwmError::Encoder(e))
             | BuildError::PpoE2e(e)
-            | BuildError::SingleWm(SingleWmError::Encoder(e)) => e.key(),
+            | BuildError::SingleWm(SingleWmError::Encoder(e))
+            | BuildError::NeuralSlam(NeuralSlamError::Encoder(e)) => e.key(),
             _ => None,
         };
         match encoder {
@@ -122,6 +129,7 @@ impl AgentConfig {
             AgentConfig::PpoE2e(_) => "ppo_e2e",
             AgentConfig::SingleWm(_) => "single_wm",
             AgentConfig::SemanticMapAstar(_) => "semantic_map_astar",
+            AgentConfig::NeuralSlam(_) => "neural_slam",
             AgentConfig::Oracle(_) => "oracle",
         }
     }
@@ -138,6 +146,10 @@ impl AgentConfig {
         match self {
             AgentConfig::SemanticMapAstar(c) => c.body = nav.into(),
             AgentConfig::Oracle(c) => c.body = nav.into(),
+            AgentConfig::NeuralSlam(c) => {
+                c.body = nav.into();
+                c.patch = nav.local_map.clone();
+            }
             _ => {}
         }
     }
@@ -152,6 +164,7 @@ impl AgentConfig {
             AgentConfig::Hwm(c) => c.aux_loss_names(),
             AgentConfig::SingleWm(c) => c.aux_loss_names(),
             AgentConfig::SemanticMapAstar(_) => vec!["sem"],
+            AgentConfig::NeuralSlam(_) => vec!["map"],
         }
     }
 
@@ -165,6 +178,7 @@ impl AgentConfig {
             AgentConfig::Hwm(c) => c.action_prior.as_ref(),
             AgentConfig::PpoE2e(c) => c.action_prior.as_ref(),
             AgentConfig::SingleWm(c) => c.action_prior.as_ref(),
+            AgentConfig::NeuralSlam(c) => c.action_prior.as_ref(),
         }
     }
 
@@ -177,6 +191,7 @@ impl AgentConfig {
             AgentConfig::PpoE2e(c) => c.validate(),
             AgentConfig::SingleWm(c) => c.validate(),
             AgentConfig::SemanticMapAstar(c) => c.validate(),
+            AgentConfig::NeuralSlam(c) => c.validate(),
             AgentConfig::Oracle(c) => c.validate(),
         }
     }
@@ -219,6 +234,9 @@ impl AgentConfig {
             })?),
             AgentConfig::SemanticMapAstar(c) => f.run(init(device, seed, || {
                 SemanticMapAgent::new(c, spaces, device).map_err(BuildError::SemanticMapAstar)
+            })?),
+            AgentConfig::NeuralSlam(c) => f.run(init(device, seed, || {
+                NeuralSlamAgent::new(c, spaces, device).map_err(BuildError::NeuralSlam)
             })?),
             AgentConfig::Oracle(c) => f.run(init(device, seed, || {
                 OracleAgent::new(c, spaces).map_err(BuildError::Oracle)

@@ -4,13 +4,7 @@
 #
 #   hwmrl experiment run configs/experiments/table1.yaml [--only 'hwm/*'] [--jobs 2]
 #   hwmrl experiment report configs/experiments/table1.yaml   # docs/results/table1.md
-#
-# The row to add when its config lands (paper numbers: Table 1, iGibson | HM3D):
-#  - name: neural_slam
-#    config: configs/baselines/neural_slam.yaml
-#    paper:
-#      apartment: {sr: {mean: 0.701, sd: 0.024}, spl: {mean: 0.536, sd: 0.021}, cr: {mean: 0.247, sd: 0.028}}
-#      hm3d: {sr: {mean: 0.663, sd: 0.032}, spl: {mean: 0.502, sd: 0.029}, cr: {mean: 0.279, sd: 0.033}}
+
 methods:
   - name: hwm
     config: configs/hwm_nav.yaml
@@ -32,6 +26,11 @@ methods:
     paper:
       apartment: {sr: {mean: 0.674, sd: 0.027}, spl: {mean: 0.502, sd: 0.029}, cr: {mean: 0.274, sd: 0.032}}
       hm3d: {sr: {mean: 0.636, sd: 0.035}, spl: {mean: 0.468, sd: 0.030}, cr: {mean: 0.298, sd: 0.036}}
+  - name: neural_slam
+    config: configs/baselines/neural_slam.yaml
+    paper:
+      apartment: {sr: {mean: 0.701, sd: 0.024}, spl: {mean: 0.536, sd: 0.021}, cr: {mean: 0.247, sd: 0.028}}
+      hm3d: {sr: {mean: 0.663, sd: 0.032}, spl: {mean: 0.502, sd: 0.029}, cr: {mean: 0.279, sd: 0.033}}
 reference: hwm
 seeds: [0, 1, 2, 3, 4]
 # Validation SR during training (Fig. 2): 100 greedy validation-split episodes of the dense

@@ -28,7 +28,7 @@ use super::trace::TraceStep;
 use crate::agent::{
     Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,
 };
-use crate::distribution::log_prob_entropy;
+use crate::distribution::{log_prob_entropy, reborrow};
 use crate::encoder::Encoder;
 use crate::spaces::Spaces;
 use crate::tensor::{device_of, field_tensor, to_vec};
@@ -52,13 +52,6 @@ pub struct HwmAgent {
     pub(super) extras: ObsSpace,
 }
 
-/// A shorter-lived handle on the sampling RNG, so `act` can sample twice.
-fn reborrow<'a>(rng: &'a mut Option<&mut dyn rand::RngCore>) -> Option<&'a mut dyn rand::RngCore> {
-    match rng {
-        Some(r) => Some(&mut **r),
-        None => None,
-    }
-}
 
 pub(super) fn f32s(batch: &ObsBatch, i: usize) -> Vec<f32> {
     batch.fields[i].to_f32()

@@ -1,6 +1,7 @@
 //! The map's and planner's keys (`agent.map`), shared by the map-based agents.
 
 use hwmrl_envs::check::{in_range, Invalid};
+use hwmrl_envs::nav::geom::Vec2;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -41,5 +42,20 @@ impl MapConfig {
         in_range("unknown_cost", self.unknown_cost as f64, 1.0, 20.0)?;
         in_range("clearance", self.clearance as f64, 0.0, 0.5)?;
         in_range("soft_band", self.soft_band as f64, 0.0, 1.0)
+    }
+}
+
+impl MapConfig {
+    /// An empty map of an episode whose goal starts `goal_distance` away, centred on the
+    /// start, its inflation from `body`'s radius.
+    pub fn grid(&self, body: &super::Body, goal_distance: f32) -> super::MapGrid {
+        let hard = body.robot_radius + self.clearance;
+        super::MapGrid::new(
+            Vec2::ZERO,
+            goal_distance + self.margin,
+            self.cell,
+            hard,
+            hard + self.soft_band,
+        )
     }
 }

@@ -3,10 +3,12 @@
 //! Maps are not snapshotted: the navigation world restarts its episodes when a run resumes, so
 //! `restore` starts every env afresh.
 
-use hwmrl_envs::nav::geom::Vec2;
+use hwmrl_envs::nav::geom::{from_heading, Vec2};
 use hwmrl_envs::nav::Category;
 use serde_json::{json, Value};
 
+use super::body::Body;
+use super::config::MapConfig;
 use super::follower::{Pose, FORWARD};
 use super::grid::MapGrid;
 use super::navigate::{Decision, KeptPlan};
@@ -38,6 +40,27 @@ impl EnvState {
     /// Whether the last step was a forward move that went (almost) nowhere: a bump.
     pub fn bumped(&self, now: Pose, forward_step: f32) -> bool {
         matches!(self.last, Some((p, FORWARD)) if p.pos.distance(now.pos) < 0.3 * forward_step)
+    }
+
+    /// The episode's map, built at its first step from `cfg` and the goal's distance then;
+    /// after a bump (a forward step that went nowhere) the cell ahead is marked occupied:
+    /// something the camera missed stopped the robot. With it, the path kept on the map.
+    pub fn map_at(
+        &mut self,
+        pose: Pose,
+        goal_distance: f32,
+        cfg: &MapConfig,
+        body: &Body,
+    ) -> (&mut MapGrid, &mut KeptPlan) {
+        let bumped = self.bumped(pose, body.forward_step);
+        let map = self.map.get_or_insert_with(|| cfg.grid(body, goal_distance));
+        if bumped {
+            let ahead = pose.pos + from_heading(pose.heading) * (body.robot_radius + map.cell);
+            if let Some(c) = map.cell_of(ahead) {
+                map.set_occupied(c);
+            }
+        }
+        (map, &mut self.kept)
     }
 
     /// Keep `decision` taken at `pose` as this step's.

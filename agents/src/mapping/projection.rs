@@ -75,7 +75,7 @@ pub fn project(
 }
 
 /// The cells under the robot are free.
-fn clear_footprint(map: &mut MapGrid, pos: Vec2, radius: f32) {
+pub(crate) fn clear_footprint(map: &mut MapGrid, pos: Vec2, radius: f32) {
     let frame = map.frame;
     frame.cells_within(pos, radius, |c| map.set_free(c));
 }

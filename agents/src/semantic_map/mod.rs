@@ -22,7 +22,7 @@ use crate::agent::{
     Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, TrainBatch,
 };
 use crate::encoder::{EncoderConfig, EncoderError, ObsFields};
-use crate::mapping::{goal_position, navigate, project, Body, MapConfig, MapGrid, MapMemory, Pose};
+use crate::mapping::{goal_position, navigate, project, Body, MapConfig, MapMemory, Pose};
 use crate::mlp::MAX_WIDTH;
 use crate::spaces::Spaces;
 use crate::tensor::device_of;
@@ -141,18 +141,6 @@ impl SemanticMapAgent {
     fn size(&self) -> (usize, usize) {
         (self.fields.height, self.fields.width)
     }
-
-    fn new_map(&self, goal_distance: f32) -> MapGrid {
-        let (m, b) = (&self.cfg.map, &self.cfg.body);
-        let hard = b.robot_radius + m.clearance;
-        MapGrid::new(
-            Default::default(),
-            goal_distance + m.margin,
-            m.cell,
-            hard,
-            hard + m.soft_band,
-        )
-    }
 }
 
 impl Agent for SemanticMapAgent {
@@ -197,17 +185,7 @@ impl Agent for SemanticMapAgent {
                 let pose = Pose::from_obs(f32_row(obs, f.pose, i));
                 let goal = f32_row(obs, f.goal, i);
                 let state = &mut memory.envs[i];
-                let bumped = state.bumped(pose, b.forward_step);
-                let map = state.map.get_or_insert_with(|| self.new_map(goal[0]));
-                if bumped {
-                    // Something the camera missed stopped the robot: mark it ahead.
-                    let ahead = pose.pos
-                        + hwmrl_envs::nav::geom::from_heading(pose.heading)
-                            * (b.robot_radius + map.cell);
-                    if let Some(c) = map.cell_of(ahead) {
-                        map.set_occupied(c);
-                    }
-                }
+                let (map, kept) = state.map_at(pose, goal[0], m, b);
                 let img = &depth[i * h * w..(i + 1) * h * w];
                 project(map, b, pose, img, (h, w), Some(&semantic[i]));
                 let decision = navigate(
@@ -218,7 +196,7 @@ impl Agent for SemanticMapAgent {
                     goal[0],
                     b,
                     b.robot_radius + m.clearance,
-                    &mut state.kept,
+                    kept,
                 );
                 let action = decision.action;
                 state.decided(pose, decision);

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::check::Invalid;
 
+use super::local_map::LocalMapConfig;
 use super::scene::{Family, Split};
 
 /// Moving-obstacle presets: a preset fills the defaults, explicit fields override them.
@@ -255,6 +256,9 @@ pub struct NavConfig {
     /// and `target_risk` (eq. 4 within `risk_k` steps when walking straight to it) label; empty
     /// (the default) leaves both fields out.
     pub target_rings: Vec<f32>,
+    /// The ground-truth egocentric occupancy patch `neural_slam`'s mapper learns (info field
+    /// `local_map`; see [`super::local_map`]); off by default.
+    pub local_map: LocalMapConfig,
     pub reward: RewardConfig,
     pub noise: NoiseConfig,
 }
@@ -299,6 +303,7 @@ impl Default for NavConfig {
             risk_k: 5,
             risk_tau_d: 0.3,
             target_rings: Vec::new(),
+            local_map: LocalMapConfig::default(),
             reward: RewardConfig::default(),
             noise: NoiseConfig::default(),
         }
@@ -437,6 +442,7 @@ impl NavConfig {
             "target_rings",
             "must be at most 8 distances in (0, 5] m",
         )?;
+        self.local_map.validate().map_err(|e| e.under("local_map"))?;
         check(self.reward.slack <= 0.0, "reward.slack", "must be <= 0")?;
         let r = &self.reward;
         for (v, key) in [

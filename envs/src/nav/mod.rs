@@ -42,6 +42,7 @@ pub mod episode;
 mod error;
 pub mod geom;
 pub mod labels;
+pub mod local_map;
 pub mod metrics;
 pub mod noise;
 pub mod obstacles;
@@ -62,6 +63,7 @@ pub use config::{
 };
 pub use error::NavError;
 pub use labels::risk_labels;
+pub use local_map::LocalMapConfig;
 pub use planner::NavGrid;
 pub use scene::{Category, Family, Scene, Split};
 pub use tools::render_to_dir;
@@ -89,6 +91,8 @@ pub struct World {
     /// Inflated by the pedestrian radius (plus half a cell diagonal, so paths between free cell
     /// centres keep clear).
     pub ped_grid: NavGrid,
+    /// Not inflated: the scene's own occupancy, for the `local_map` label (built only with it).
+    pub bare_grid: Option<NavGrid>,
     pub renderer: Renderer,
 }
 
@@ -105,6 +109,10 @@ impl World {
                 obstacles::PEDESTRIAN_HEIGHT,
                 res,
             ),
+            bare_grid: cfg
+                .local_map
+                .enabled()
+                .then(|| NavGrid::new(&scene, 0.0, cfg.robot_height, res)),
             renderer: Renderer::new(
                 &scene,
                 cfg.resolution,
@@ -170,6 +178,8 @@ pub struct NavEnv {
     labels: ObsLabels,
     /// `target_xy` of the config's rings (the same every step).
     target_xy: Vec<f32>,
+    /// Index of the `local_map` info field, when the config has it.
+    local_map_field: Option<usize>,
 }
 
 /// The robot-frame (x, y) of every ring target, flat.
@@ -186,6 +196,7 @@ struct ObsLabels {
     reach: [f32; 8],
     target_reach: Vec<f32>,
     target_risk: Vec<f32>,
+    local_map: Vec<u8>,
 }
 
 /// How many scenes a reset tries before giving up.
@@ -221,6 +232,7 @@ impl NavEnv {
             obs_space,
             idx,
             info_space: info_space(cfg),
+            local_map_field: info_space(cfg).index_of("local_map"),
             action_space: ActionSpace::Discrete(4),
             rng: ChaCha8Rng::seed_from_u64(0),
             noise: Noise::new(0),
@@ -248,12 +260,13 @@ impl NavEnv {
                 && a.observations == b.observations
                 && a.k_nearest == b.k_nearest
                 && a.target_rings.len() == b.target_rings.len()
+                && a.local_map.cells == b.local_map.cells
                 && (!a.observations.privileged
                     || privileged::window_side(a) == privileged::window_side(b))
         };
         if !same(cfg, &self.cfg) {
             return Err(NavError::Config {
-                key: "resolution/observations/k_nearest/target_rings".into(),
+                key: "resolution/observations/k_nearest/target_rings/local_map.cells".into(),
                 message: "cannot change the observation space of a running env".into(),
             });
         }
@@ -449,6 +462,15 @@ impl NavEnv {
             with_obstacles,
             &mut reach,
         );
+        if let Some(bare) = &w.bare_grid {
+            let view = local_map::View {
+                hfov: cfg.hfov_degrees.to_radians(),
+                range: cfg.depth_max,
+            };
+            let lm = &cfg.local_map;
+            labels.local_map.resize(2 * lm.cells * lm.cells, 0);
+            local_map::write(bare, ep.pos, ep.heading, view, lm, &mut labels.local_map);
+        }
         labels.reach.copy_from_slice(&reach[..8]);
         labels.target_reach.clear();
         labels.target_reach.extend_from_slice(&reach[8..]);
@@ -675,6 +697,9 @@ impl Env for NavEnv {
 
         for (i, f) in info.fields.iter_mut().enumerate() {
             match i {
+                _ if Some(i) == self.local_map_field => {
+                    f.u8().copy_from_slice(&self.labels.local_map)
+                }
                 INFO_SEMANTIC => f.u8().copy_from_slice(&self.semantic),
                 INFO_CONTACT_MOVING => f.f32()[0] = contact_moving as u8 as f32,
                 INFO_CONTACT_STATIC => f.f32()[0] = contact_static as u8 as f32,

@@ -20,7 +20,7 @@ pub struct ObsIndex {
 
 /// Info fields, always present, in this order; `target_reach`, `target_risk` and `target_xy`
 /// (where the targets lie: robot-frame x, y per target, the same every step) follow when the
-/// config has `target_rings`.
+/// config has `target_rings`, then `local_map` when it has `local_map.cells`.
 pub const INFO_SEMANTIC: usize = 0;
 pub const INFO_CONTACT_MOVING: usize = 1;
 pub const INFO_CONTACT_STATIC: usize = 2;
@@ -113,6 +113,10 @@ pub fn info_space(cfg: &NavConfig) -> ObsSpace {
             fields.push(FieldSpec::new(name, &[targets], DType::F32).bounded(0.0, 1.0));
         }
         fields.push(FieldSpec::new("target_xy", &[targets, 2], DType::F32));
+    }
+    let p = cfg.local_map.cells;
+    if p > 0 {
+        fields.push(FieldSpec::new("local_map", &[2, p, p], DType::U8).bounded(0.0, 1.0));
     }
     ObsSpace::new(fields)
 }
