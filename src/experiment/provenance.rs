@@ -1,6 +1,7 @@
-//! Which code a result came from: the git commit of the working directory and whether the
-//! tree had uncommitted changes, so a cell whose method changed after it ran can be found and
-//! rerun.
+//! Which code a result came from: the git commit the binary was built from and whether its
+//! code or configs had uncommitted changes then (recorded by `build.rs`), so a cell whose method
+//! changed after it ran can be found and rerun. A binary built outside git falls back to the
+//! working directory's checkout.
 
 use serde::{Deserialize, Serialize};
 
@@ -12,8 +13,19 @@ pub struct Commit {
     pub dirty: Option<bool>,
 }
 
-/// The commit of the working directory's checkout.
+/// The commit of the code this binary was built from, else of the working directory.
 pub fn current() -> Commit {
+    match option_env!("HWMRL_BUILD_COMMIT") {
+        Some(commit) => Commit {
+            commit: Some(commit.to_string()),
+            dirty: option_env!("HWMRL_BUILD_DIRTY").map(|d| d == "true"),
+        },
+        None => checkout(),
+    }
+}
+
+/// The commit of the working directory's checkout.
+pub fn checkout() -> Commit {
     let commit = git(&["rev-parse", "HEAD"]).map(|s| s.trim().to_string());
     let dirty = commit
         .as_ref()

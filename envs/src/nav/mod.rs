@@ -29,8 +29,10 @@
 //! behind, 6 right), `geo_dist` `[1]` (m), and with `target_rings` `target_reach` and
 //! `target_risk` `[8·rings]` (the 8 targets of each ring; risk: eq. 4 within `risk_k` steps of
 //! walking straight to the target, from the pedestrians' own future walks) and `target_xy`
-//! `[8·rings, 2]` (the targets in the robot frame), all f32.
-//! `semantic`, `reach` and the target labels describe the observation the action was taken
+//! `[8·rings, 2]` (the targets in the robot frame), all f32; with `local_map.cells` P,
+//! `local_map` `[2, P, P]` u8 (occupied, visible: the static scene in front of the robot, see
+//! [`local_map`]).
+//! `semantic`, `reach`, the target labels and `local_map` describe the observation the action was taken
 //! from; the others are the step's outcome.
 //!
 //! Frames: the floor plane is (x, y) in metres, heading counter-clockwise from +x; "robot frame"

@@ -1,0 +1,45 @@
+//! Records which code the binary was built from (`git rev-parse HEAD`, and whether the code or
+//! configs differed from it), so an experiment cell names the commit that really ran even when
+//! the checkout moved on after the build (`src/experiment/provenance.rs`).
+
+use std::process::Command;
+
+/// What "dirty" looks at: the code and the configs, not results or docs.
+const CODE: &[&str] = &[
+    "src", "agents", "envs", "configs", "Cargo.toml", "Cargo.lock", "build.rs",
+];
+
+fn git(args: &[&str]) -> Option<String> {
+    let out = Command::new("git").args(args).output().ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+fn main() {
+    for path in CODE {
+        println!("cargo:rerun-if-changed={path}");
+    }
+    // A commit or checkout moves HEAD or the branch it names.
+    if let Some(dir) = git(&["rev-parse", "--absolute-git-dir"]) {
+        println!("cargo:rerun-if-changed={dir}/HEAD");
+        println!("cargo:rerun-if-changed={dir}/index");
+    }
+    if let (Some(common), Some(branch)) = (
+        git(&["rev-parse", "--path-format=absolute", "--git-common-dir"]),
+        git(&["symbolic-ref", "-q", "HEAD"]),
+    ) {
+        println!("cargo:rerun-if-changed={common}/{branch}");
+        println!("cargo:rerun-if-changed={common}/packed-refs");
+    }
+    let Some(commit) = git(&["rev-parse", "HEAD"]) else {
+        return;
+    };
+    let mut status = vec!["status", "--porcelain", "--untracked-files=normal", "--"];
+    status.extend(CODE);
+    let dirty = git(&status).map(|s| !s.is_empty());
+    println!("cargo:rustc-env=HWMRL_BUILD_COMMIT={commit}");
+    if let Some(d) = dirty {
+        println!("cargo:rustc-env=HWMRL_BUILD_DIRTY={d}");
+    }
+}
