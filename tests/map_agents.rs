@@ -1,5 +1,6 @@
 //! The map agents through the CLI: `semantic_map_astar` trains its semantic head alone (the
-//! planner's head is skipped by PPO) and evaluates from its run; the `oracle` evaluates and
+//! planner's head is skipped by PPO) and evaluates from its run; `neural_slam` trains its two
+//! heads and its mapper; the `oracle` evaluates and
 //! replays from its config without a run, and refuses to train; `replay` draws a map agent's
 //! own map, path and targets.
 
@@ -43,12 +44,53 @@ fn with<'a>(args: &[&'a str]) -> Vec<&'a str> {
 fn semantic_map_astar_trains_only_its_semantic_head() {
     let tmp = common::tempdir();
     let dir = tmp.path().join("run");
+    let lines = train_briefly("configs/baselines/semantic_map_astar.yaml", &dir);
+    let sem: Vec<f64> = lines
+        .iter()
+        .map(|l| l["train/sem_loss"].as_f64().expect("sem loss logged"))
+        .collect();
+    // From about ln 21 (uniform over the categories) down.
+    assert!(sem[0] > 2.0 && sem[4] < 0.8 * sem[0], "sem loss {sem:?}");
+    assert!(lines
+        .iter()
+        .all(|l| l.get("train/policy_gradient_loss").is_none()
+            && l.get("train/value_loss").is_none()));
+    assert!(lines.iter().all(|l| l["train/sem_acc"].as_f64().is_some()));
+    evaluates_from(&dir);
+}
+
+#[test]
+fn neural_slam_trains_its_mapper_and_both_heads() {
+    let tmp = common::tempdir();
+    let dir = tmp.path().join("run");
+    let lines = train_briefly("configs/baselines/neural_slam.yaml", &dir);
+    let map: Vec<f64> = lines
+        .iter()
+        .map(|l| l["train/map_loss"].as_f64().expect("map loss logged"))
+        .collect();
+    assert!(map[4] < 0.8 * map[0], "map loss {map:?}");
+    for l in &lines {
+        for key in [
+            "train/policy/value_loss",
+            "train/map_occupied_acc",
+            "train/map_visible_acc",
+        ] {
+            assert!(l[key].as_f64().is_some(), "{key} missing from {l}");
+        }
+    }
+    // The global policy decides every 25 steps: not in every 16-step rollout.
+    assert!(lines
+        .iter()
+        .any(|l| l["train/global/entropy_loss"].as_f64().is_some()));
+    // Graded online once an observation has been acted on and labelled.
+    assert!(lines[4]["rollout/map_visible_acc"].as_f64().unwrap() > 0.5);
+    evaluates_from(&dir);
+}
+
+/// `metrics.jsonl` of 5 small updates of `config` into `dir`.
+fn train_briefly(config: &str, dir: &Path) -> Vec<serde_json::Value> {
     let dir_s = dir.to_str().unwrap();
-    let mut args = with(&[
-        "train",
-        "--config",
-        "configs/baselines/semantic_map_astar.yaml",
-    ]);
+    let mut args = with(&["train", "--config", config]);
     args.extend([
         "--run-dir",
         dir_s,
@@ -72,21 +114,15 @@ fn semantic_map_astar_trains_only_its_semantic_head() {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     assert_eq!(lines.len(), 5);
-    let sem: Vec<f64> = lines
-        .iter()
-        .map(|l| l["train/sem_loss"].as_f64().expect("sem loss logged"))
-        .collect();
-    // From about ln 21 (uniform over the categories) down.
-    assert!(sem[0] > 2.0 && sem[4] < 0.8 * sem[0], "sem loss {sem:?}");
-    assert!(lines
-        .iter()
-        .all(|l| l.get("train/policy_gradient_loss").is_none()
-            && l.get("train/value_loss").is_none()));
-    assert!(lines.iter().all(|l| l["train/sem_acc"].as_f64().is_some()));
+    lines
+}
+
+/// `eval` of the run in `dir` reports its episodes.
+fn evaluates_from(dir: &Path) {
     let report: serde_json::Value = serde_json::from_str(&ok(&with(&[
         "eval",
         "--run-dir",
-        dir_s,
+        dir.to_str().unwrap(),
         "--episodes",
         "2",
         "--json",
@@ -174,6 +210,7 @@ fn replay_draws_a_map_agents_map_path_and_targets() {
     let tmp = common::tempdir();
     for config in [
         "configs/baselines/semantic_map_astar.yaml",
+        "configs/baselines/neural_slam.yaml",
         "configs/baselines/oracle.yaml",
     ] {
         let out = tmp.path().join(config.replace('/', "_"));
@@ -184,8 +221,8 @@ fn replay_draws_a_map_agents_map_path_and_targets() {
         assert!(trace.iter().any(|r| r["plan"] == "goal"), "{config}");
         // The planned path's dots; the semantic map's seen-free cells.
         assert!(pixels(&out, [255, 140, 0]) > 0, "{config}: no path drawn");
-        if config.contains("semantic") {
-            assert!(pixels(&out, [205, 215, 230]) > 100, "no map drawn");
+        if !config.contains("oracle") {
+            assert!(pixels(&out, [205, 215, 230]) > 100, "{config}: no map drawn");
         }
     }
 }
