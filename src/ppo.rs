@@ -120,7 +120,9 @@ pub fn update<A: Agent>(
                 // same in the shared layers, whichever head made it (1 for a head acting
                 // every step).
                 let share = rows.len() as f64 / all.acted.len() as f64;
-                loss = loss + (pg_loss + v_loss * cfg.vf_coef - entropy * cfg.ent_coef) * share;
+                let ent_coef = cfg.head_ent_coef.get(spec.name).copied();
+                let ent_coef = ent_coef.unwrap_or(cfg.ent_coef);
+                loss = loss + (pg_loss + v_loss * cfg.vf_coef - entropy * ent_coef) * share;
             }
 
             for (name, aux) in eval.aux_losses {

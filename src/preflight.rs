@@ -41,10 +41,22 @@ pub fn check(exp: &Experiment) -> Result<(), Invalid> {
             ));
         }
     }
-    let params = exp
+    let (params, heads) = exp
         .agent
-        .build(&base, &Device::flex(), None, CountParams)
+        .build(&base, &Device::flex(), None, Inspect)
         .map_err(|e| Invalid::new(e.key(), e.to_string()))?;
+    for name in exp.trainer.head_ent_coef.keys() {
+        if !heads.contains(&name.as_str()) {
+            return Err(Invalid::new(
+                format!("trainer.head_ent_coef.{name}"),
+                format!(
+                    "agent `{}` has no head `{name}` (it has: {})",
+                    exp.agent.name(),
+                    heads.join(", ")
+                ),
+            ));
+        }
+    }
     if params > MAX_PARAMS {
         return Err(Invalid::new(
             "agent",
@@ -78,13 +90,14 @@ pub fn spaces_of(cfg: &EnvConfig, seed: u64) -> Result<Spaces, Invalid> {
     })
 }
 
-/// Builds the agent (its parameters stay lazy: nothing is drawn or allocated) and counts its
-/// parameters.
-struct CountParams;
+/// Builds the agent (its parameters stay lazy: nothing is drawn or allocated), counts its
+/// parameters and names its heads.
+struct Inspect;
 
-impl WithAgent for CountParams {
-    type Output = usize;
-    fn run<A: Agent>(self, agent: A) -> usize {
-        agent.num_params()
+impl WithAgent for Inspect {
+    type Output = (usize, Vec<&'static str>);
+    fn run<A: Agent>(self, agent: A) -> Self::Output {
+        let heads = agent.heads().iter().map(|h| h.name).collect();
+        (agent.num_params(), heads)
     }
 }

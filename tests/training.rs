@@ -105,6 +105,27 @@ fn resumes_exactly(agent: &str) {
     );
 }
 
+/// A head's own entropy coefficient stands in for `ent_coef`: the run is the one `ent_coef`
+/// alone at that value gives, whatever `ent_coef` says.
+#[test]
+fn a_heads_entropy_coefficient_replaces_the_shared_one() {
+    let yaml = common::tiny_cartpole("{name: mlp, hidden: [32, 32]}");
+    let trained = |sets: &[&str]| {
+        let dir = common::tempdir();
+        run(&experiment(&yaml, sets), dir.path(), false, Some(3)).unwrap();
+        metrics(dir.path())
+    };
+    let shared = trained(&["trainer.ent_coef=0.5"]);
+    let own = trained(&["trainer.ent_coef=0", "trainer.head_ent_coef.policy=0.5"]);
+    assert_eq!(shared, own);
+    let none = trained(&["trainer.ent_coef=0"]);
+    assert_ne!(shared, none, "the coefficient changes training");
+    assert_eq!(
+        none,
+        trained(&["trainer.ent_coef=0.5", "trainer.head_ent_coef.policy=0"])
+    );
+}
+
 #[test]
 fn resume_is_exact_for_a_feed_forward_agent() {
     resumes_exactly("{name: mlp, hidden: [32, 32]}");

@@ -191,6 +191,10 @@ pub struct TrainerConfig {
     /// Clip the value change per update (None: no value clipping).
     pub clip_range_vf: Option<f64>,
     pub ent_coef: f64,
+    /// Per-head entropy coefficients in place of `ent_coef`, by head name (`hwm`: `high`,
+    /// `low`; `neural_slam`: `policy`, `global`; the flat agents' one head: `policy`), e.g. a
+    /// head deciding rarely whose weak signal the entropy bonus would drown.
+    pub head_ent_coef: BTreeMap<String, f64>,
     pub vf_coef: f64,
     /// Global gradient-norm clipping over all parameters.
     pub max_grad_norm: f64,
@@ -223,6 +227,7 @@ impl Default for TrainerConfig {
             clip_schedule: Schedule::Constant,
             clip_range_vf: None,
             ent_coef: 0.0,
+            head_ent_coef: BTreeMap::new(),
             vf_coef: 0.5,
             max_grad_norm: 0.5,
             target_kl: None,
@@ -419,6 +424,10 @@ impl TrainerConfig {
             positive("clip_range_vf", c)?;
         }
         non_negative("ent_coef", self.ent_coef)?;
+        // The names are checked against the built agent's heads (`preflight`).
+        for (name, &c) in &self.head_ent_coef {
+            non_negative(&format!("head_ent_coef.{name}"), c)?;
+        }
         non_negative("vf_coef", self.vf_coef)?;
         positive("max_grad_norm", self.max_grad_norm)?;
         if let Some(k) = self.target_kl {
