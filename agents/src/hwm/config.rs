@@ -41,6 +41,11 @@ pub struct HwmConfig {
     pub high_period: usize,
     /// A sub-goal is blocked when the predicted feasibility of its direction falls below this.
     pub blocked_below: f32,
+    /// The high level does not choose a candidate it has already reached (within
+    /// `reach_radius`; the goal excepted) nor, with safety aggregation, one whose q̂ at its
+    /// place is below `blocked_below`, while another candidate remains. Without it a reached or
+    /// blocked sub-goal triggers a new decision that may pick it again, and the robot stays.
+    pub prune_candidates: bool,
     /// Eq. 8 ([`super::safety`]): its error signal, initial α, β and their ranges; for `errors`
     /// the rates η_α, η_β; for `surprise` the step η and the rate ρ of the error baseline ē.
     pub adapt: Adapt,
@@ -79,6 +84,7 @@ impl Default for HwmConfig {
             local_range: 2.0,
             high_period: 10,
             blocked_below: 0.2,
+            prune_candidates: false,
             adapt: Adapt::Surprise,
             alpha0: 1.0,
             beta0: 1.0,

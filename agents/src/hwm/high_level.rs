@@ -11,6 +11,7 @@ use burn::tensor::IndexingUpdateOp;
 use super::agent::{f32s, tensor2, HwmAgent, Step, Subgoal, MASKED};
 use super::directions::{self, NUM_DIRECTIONS};
 use super::global_model::GlobalModel;
+use super::config::HwmConfig;
 use super::graph::{Padded, Sighting, GOAL_NODE};
 use super::local_model::{LocalPrediction, LocalStep};
 use super::memory::HwmMemory;
@@ -97,7 +98,8 @@ impl HwmAgent {
             row_of[e] = Some(k);
         }
         self.store_graphs(&high_rows, input.obs, memory, extras);
-        let scores = self.score(&high_rows, &input, extras);
+        let mut scores = self.score(&high_rows, &input, extras);
+        self.prune_candidates(&need, &row_of, &mut scores, extras);
         self.pick_subgoals(&need, &row_of, &scores, memory, input.obs, rng)
     }
 
@@ -210,6 +212,36 @@ impl HwmAgent {
         }
     }
 
+    /// `prune_candidates`: where an env decides, its reached candidates (the goal excepted)
+    /// and, with safety aggregation, those whose q̂ is below `blocked_below` leave the choice
+    /// (their logits and their `cand_mask` entries, which the update reads), unless no
+    /// candidate would remain.
+    fn prune_candidates(
+        &self,
+        need: &[bool],
+        row_of: &[Option<usize>],
+        scores: &mut Scores,
+        extras: &mut ObsBatch,
+    ) {
+        let cfg = &self.cfg;
+        if !cfg.prune_candidates {
+            return;
+        }
+        let n = cfg.max_nodes;
+        let feasibility = scores.feasibility.as_ref().filter(|_| cfg.safety_aggregation);
+        let relative = f32s(extras, self.extra("node_rel"));
+        let mut cand = f32s(extras, self.extra("cand_mask"));
+        for (e, k) in (0..need.len()).filter(|&e| need[e]).filter_map(|e| Some((e, row_of[e]?))) {
+            let row = e * n..(e + 1) * n;
+            let f = feasibility.map(|f| &f[k * n..(k + 1) * n]);
+            for i in pruned(&cand[row.clone()], &relative[2 * e * n..2 * (e + 1) * n], f, cfg) {
+                cand[e * n + i] = 0.0;
+                scores.logits[k * n + i] = MASKED;
+            }
+        }
+        self.put(extras, "cand_mask", cand);
+    }
+
     /// Sample the deciding envs' sub-goals (only theirs, so a trace does not change the
     /// draws); every env's sub-goal, the head's act and, when tracing, the scores.
     fn pick_subgoals(
@@ -285,6 +317,28 @@ impl HwmAgent {
             subgoals,
             trace,
         }
+    }
+}
+
+/// The candidates `prune_candidates` removes from one row's choice: `candidates` (1 for a
+/// candidate), `relative` (distance, bearing per node), `feasibility` (q̂ per node, with
+/// safety aggregation). None when every candidate would go.
+fn pruned(
+    candidates: &[f32],
+    relative: &[f32],
+    feasibility: Option<&[f32]>,
+    cfg: &HwmConfig,
+) -> Vec<usize> {
+    let unfit = |i: usize| {
+        let reached = i != GOAL_NODE && relative[2 * i] < cfg.reach_radius;
+        reached || feasibility.is_some_and(|f| f[i] < cfg.blocked_below)
+    };
+    let all: Vec<usize> = (0..candidates.len()).filter(|&i| candidates[i] > 0.5).collect();
+    let out: Vec<usize> = all.iter().copied().filter(|&i| unfit(i)).collect();
+    if out.len() < all.len() {
+        out
+    } else {
+        Vec::new()
     }
 }
 
@@ -416,5 +470,25 @@ impl HwmAgent {
             candidates: tensor2(get("cand_mask"), rows, n, device),
             relative: get("node_rel"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pruning_drops_reached_and_blocked_candidates_but_never_all() {
+        let cfg = HwmConfig::default(); // reach_radius 0.5, blocked_below 0.2
+        // Node 0 is the goal (0.3 m away: kept), 1 reached, 2 blocked, 3 fine, 4 no candidate.
+        let cand = [1.0, 1.0, 1.0, 1.0, 0.0];
+        let rel = [0.3, 0.0, 0.4, 0.0, 2.0, 0.0, 1.5, 0.0, 0.1, 0.0];
+        let feas = [0.9, 0.9, 0.1, 0.8, 0.0];
+        assert_eq!(pruned(&cand, &rel, Some(&feas), &cfg), vec![1, 2]);
+        // Without safety aggregation q̂ does not prune.
+        assert_eq!(pruned(&cand, &rel, None, &cfg), vec![1]);
+        // When every candidate is unfit, none is pruned.
+        let blocked = [0.1; 5];
+        assert!(pruned(&cand, &rel, Some(&blocked), &cfg).is_empty());
     }
 }
