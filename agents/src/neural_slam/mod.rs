@@ -131,6 +131,11 @@ impl NeuralSlamAgent {
         Tensor::from_data(TensorData::new(values, [rows, width]), device)
     }
 
+    /// Within the success radius by the `goal` observation: the agent stops.
+    fn at_goal(&self, goal: &[f32]) -> bool {
+        goal[0] <= self.cfg.body.success_distance * STOP_FRACTION
+    }
+
     /// Register each env's predicted patch, and choose where its global policy is due.
     /// Returns per env whether the global policy chose, and its input.
     fn update_maps(
@@ -156,8 +161,7 @@ impl NeuralSlamAgent {
             let reached = env
                 .long_term_goal
                 .is_none_or(|g| g.distance(pose.pos) <= b.success_distance);
-            let at_goal = goal[0] <= b.success_distance * STOP_FRACTION;
-            due[i] = !at_goal && (reached || env.since_global >= cfg.global_every);
+            due[i] = !self.at_goal(goal) && (reached || env.since_global >= cfg.global_every);
             if due[i] {
                 let goal = goal_position(pose, goal);
                 env.global_in = summary(map, pose.pos, goal, cfg.global_cells, cfg.global_cell);
@@ -184,7 +188,7 @@ impl NeuralSlamAgent {
                 let pose = Pose::from_obs(f32_row(obs, f.pose, i));
                 let goal = f32_row(obs, f.goal, i);
                 let (env, state) = (&mut memory.envs[i], &mut memory.maps.envs[i]);
-                let at_goal = goal[0] <= b.success_distance * STOP_FRACTION;
+                let at_goal = self.at_goal(goal);
                 if due[i] {
                     let g = goal_position(pose, goal);
                     let ltg = long_term_goal(choices[i], pose.pos, g, cfg.long_term_distance);
