@@ -20,17 +20,21 @@ fn main() {
     for path in CODE {
         println!("cargo:rerun-if-changed={path}");
     }
-    // A commit or checkout moves HEAD or the branch it names.
+    // A commit or checkout moves HEAD or the branch it names. (Not the index, which
+    // `git status` may rewrite with nothing changed.)
     if let Some(dir) = git(&["rev-parse", "--absolute-git-dir"]) {
         println!("cargo:rerun-if-changed={dir}/HEAD");
-        println!("cargo:rerun-if-changed={dir}/index");
     }
     if let (Some(common), Some(branch)) = (
         git(&["rev-parse", "--path-format=absolute", "--git-common-dir"]),
         git(&["symbolic-ref", "-q", "HEAD"]),
     ) {
-        println!("cargo:rerun-if-changed={common}/{branch}");
-        println!("cargo:rerun-if-changed={common}/packed-refs");
+        // Only paths that exist: cargo runs the script again on every build for a missing one.
+        for path in [format!("{common}/{branch}"), format!("{common}/packed-refs")] {
+            if std::path::Path::new(&path).exists() {
+                println!("cargo:rerun-if-changed={path}");
+            }
+        }
     }
     let Some(commit) = git(&["rev-parse", "HEAD"]) else {
         return;
