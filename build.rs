@@ -25,12 +25,10 @@ fn main() {
     if let Some(dir) = git(&["rev-parse", "--absolute-git-dir"]) {
         println!("cargo:rerun-if-changed={dir}/HEAD");
     }
-    if let (Some(common), Some(branch)) = (
-        git(&["rev-parse", "--path-format=absolute", "--git-common-dir"]),
-        git(&["symbolic-ref", "-q", "HEAD"]),
-    ) {
-        // Only paths that exist: cargo runs the script again on every build for a missing one.
-        for path in [format!("{common}/{branch}"), format!("{common}/packed-refs")] {
+    // The branches: their loose refs (a directory, scanned by cargo) and packed-refs, if any;
+    // only paths that exist, as cargo runs the script again on every build for a missing one.
+    if let Some(common) = git(&["rev-parse", "--path-format=absolute", "--git-common-dir"]) {
+        for path in [format!("{common}/refs"), format!("{common}/packed-refs")] {
             if std::path::Path::new(&path).exists() {
                 println!("cargo:rerun-if-changed={path}");
             }
