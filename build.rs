@@ -6,7 +6,13 @@ use std::process::Command;
 
 /// What "dirty" looks at: the code and the configs, not results or docs.
 const CODE: &[&str] = &[
-    "src", "agents", "envs", "configs", "Cargo.toml", "Cargo.lock", "build.rs",
+    "src",
+    "agents",
+    "envs",
+    "configs",
+    "Cargo.toml",
+    "Cargo.lock",
+    "build.rs",
 ];
 
 fn git(args: &[&str]) -> Option<String> {

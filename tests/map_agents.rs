@@ -222,7 +222,10 @@ fn replay_draws_a_map_agents_map_path_and_targets() {
         // The planned path's dots; the semantic map's seen-free cells.
         assert!(pixels(&out, [255, 140, 0]) > 0, "{config}: no path drawn");
         if !config.contains("oracle") {
-            assert!(pixels(&out, [205, 215, 230]) > 100, "{config}: no map drawn");
+            assert!(
+                pixels(&out, [205, 215, 230]) > 100,
+                "{config}: no map drawn"
+            );
         }
     }
 }

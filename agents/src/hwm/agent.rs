@@ -52,7 +52,6 @@ pub struct HwmAgent {
     pub(super) extras: ObsSpace,
 }
 
-
 pub(super) fn f32s(batch: &ObsBatch, i: usize) -> Vec<f32> {
     batch.fields[i].to_f32()
 }

@@ -9,9 +9,9 @@ use burn::prelude::*;
 use burn::tensor::IndexingUpdateOp;
 
 use super::agent::{f32s, tensor2, HwmAgent, Step, Subgoal, MASKED};
+use super::config::HwmConfig;
 use super::directions::{self, NUM_DIRECTIONS};
 use super::global_model::GlobalModel;
-use super::config::HwmConfig;
 use super::graph::{Padded, Sighting, GOAL_NODE};
 use super::local_model::{LocalPrediction, LocalStep};
 use super::memory::HwmMemory;
@@ -228,13 +228,24 @@ impl HwmAgent {
             return;
         }
         let n = cfg.max_nodes;
-        let feasibility = scores.feasibility.as_ref().filter(|_| cfg.safety_aggregation);
+        let feasibility = scores
+            .feasibility
+            .as_ref()
+            .filter(|_| cfg.safety_aggregation);
         let relative = f32s(extras, self.extra("node_rel"));
         let mut cand = f32s(extras, self.extra("cand_mask"));
-        for (e, k) in (0..need.len()).filter(|&e| need[e]).filter_map(|e| Some((e, row_of[e]?))) {
+        for (e, k) in (0..need.len())
+            .filter(|&e| need[e])
+            .filter_map(|e| Some((e, row_of[e]?)))
+        {
             let row = e * n..(e + 1) * n;
             let f = feasibility.map(|f| &f[k * n..(k + 1) * n]);
-            for i in pruned(&cand[row.clone()], &relative[2 * e * n..2 * (e + 1) * n], f, cfg) {
+            for i in pruned(
+                &cand[row.clone()],
+                &relative[2 * e * n..2 * (e + 1) * n],
+                f,
+                cfg,
+            ) {
                 cand[e * n + i] = 0.0;
                 scores.logits[k * n + i] = MASKED;
             }
@@ -333,7 +344,9 @@ fn pruned(
         let reached = i != GOAL_NODE && relative[2 * i] < cfg.reach_radius;
         reached || feasibility.is_some_and(|f| f[i] < cfg.blocked_below)
     };
-    let all: Vec<usize> = (0..candidates.len()).filter(|&i| candidates[i] > 0.5).collect();
+    let all: Vec<usize> = (0..candidates.len())
+        .filter(|&i| candidates[i] > 0.5)
+        .collect();
     let out: Vec<usize> = all.iter().copied().filter(|&i| unfit(i)).collect();
     if out.len() < all.len() {
         out
@@ -480,7 +493,7 @@ mod tests {
     #[test]
     fn pruning_drops_reached_and_blocked_candidates_but_never_all() {
         let cfg = HwmConfig::default(); // reach_radius 0.5, blocked_below 0.2
-        // Node 0 is the goal (0.3 m away: kept), 1 reached, 2 blocked, 3 fine, 4 no candidate.
+                                        // Node 0 is the goal (0.3 m away: kept), 1 reached, 2 blocked, 3 fine, 4 no candidate.
         let cand = [1.0, 1.0, 1.0, 1.0, 0.0];
         let rel = [0.3, 0.0, 0.4, 0.0, 2.0, 0.0, 1.5, 0.0, 0.1, 0.0];
         let feas = [0.9, 0.9, 0.1, 0.8, 0.0];

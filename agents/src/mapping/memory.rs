@@ -53,7 +53,9 @@ impl EnvState {
         body: &Body,
     ) -> (&mut MapGrid, &mut KeptPlan) {
         let bumped = self.bumped(pose, body.forward_step);
-        let map = self.map.get_or_insert_with(|| cfg.grid(body, goal_distance));
+        let map = self
+            .map
+            .get_or_insert_with(|| cfg.grid(body, goal_distance));
         if bumped {
             let ahead = pose.pos + from_heading(pose.heading) * (body.robot_radius + map.cell);
             if let Some(c) = map.cell_of(ahead) {

@@ -75,7 +75,12 @@ impl NeuralSlamConfig {
         within("global_cells", self.global_cells, 2, 32)?;
         in_range("global_cell", self.global_cell as f64, 0.1, 2.0)?;
         within("global_hidden", self.global_hidden, 1, MAX_WIDTH)?;
-        in_range("long_term_distance", self.long_term_distance as f64, 0.5, 10.0)?;
+        in_range(
+            "long_term_distance",
+            self.long_term_distance as f64,
+            0.5,
+            10.0,
+        )?;
         in_range("goal_prior", self.goal_prior as f64, 0.01, 0.99)
     }
 }

@@ -135,6 +135,9 @@ mod tests {
         let (logits, _) = prior.forward(Tensor::zeros([1, input_len(4)], &Device::flex()));
         let p = crate::distribution::probs(logits);
         let p0 = crate::tensor::to_vec(p)[0];
-        assert!((p0 - 0.6).abs() < 0.02, "the untrained policy picks the goal: {p0}");
+        assert!(
+            (p0 - 0.6).abs() < 0.02,
+            "the untrained policy picks the goal: {p0}"
+        );
     }
 }

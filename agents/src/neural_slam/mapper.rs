@@ -95,7 +95,9 @@ impl PatchMapper {
         let (occ_y, vis_y) = (y.clone().narrow(1, 0, n), y.narrow(1, n, n));
         let (occ_z, vis_z) = (logits.clone().narrow(1, 0, n), logits.narrow(1, n, n));
         let visible = hits.occupied.1.max(1) as f32;
-        let occ = (bce(occ_z, occ_y) * vis_y.clone()).sum().div_scalar(visible);
+        let occ = (bce(occ_z, occ_y) * vis_y.clone())
+            .sum()
+            .div_scalar(visible);
         let vis = bce(vis_z, vis_y).mean();
         (occ + vis, hits)
     }
@@ -104,7 +106,13 @@ impl PatchMapper {
 /// Add one predicted patch (a row of [`PatchMapper::logits`]) seen from `pose` to `map`: a cell
 /// predicted visible is seen, as a surface where predicted occupied and free otherwise; the
 /// robot's footprint is free.
-pub fn register(map: &mut MapGrid, pose: Pose, logits: &[f32], patch: &LocalMapConfig, body: &Body) {
+pub fn register(
+    map: &mut MapGrid,
+    pose: Pose,
+    logits: &[f32],
+    patch: &LocalMapConfig,
+    body: &Body,
+) {
     let p = patch.cells;
     let n = p * p;
     for r in 0..p {
@@ -131,7 +139,10 @@ mod tests {
     use super::*;
     use hwmrl_envs::nav::geom::Vec2;
 
-    const PATCH: LocalMapConfig = LocalMapConfig { cells: 4, cell: 0.1 };
+    const PATCH: LocalMapConfig = LocalMapConfig {
+        cells: 4,
+        cell: 0.1,
+    };
 
     #[test]
     fn hits_count_occupancy_over_visible_cells_row_by_row() {
@@ -170,6 +181,9 @@ mod tests {
         // Column 0 is leftmost: facing +y, left is −x, so column c lies at x = 0.05 + (c − 1.5)·0.1.
         assert!(map.is_occupied(at(-0.1, 0.9)), "row 3, column 0");
         assert!(map.is_explored(at(-0.1, 0.75)) && !map.is_occupied(at(-0.1, 0.75)));
-        assert!(!map.is_explored(at(0.2, 0.9)), "column 3 was predicted unseen");
+        assert!(
+            !map.is_explored(at(0.2, 0.9)),
+            "column 3 was predicted unseen"
+        );
     }
 }

@@ -216,14 +216,15 @@ impl NeuralSlamAgent {
                         ..Decision::default()
                     },
                 };
-                env.waypoint = match waypoint(pose, &decision.path, crate::mapping::navigate::LOOKAHEAD) {
-                    Some(w) => {
-                        let b = pose.bearing(w);
-                        let d = (w.distance(pose.pos) / WAYPOINT_SCALE).min(1.0);
-                        [d, b.cos(), b.sin()]
-                    }
-                    None => [0.0; 3],
-                };
+                env.waypoint =
+                    match waypoint(pose, &decision.path, crate::mapping::navigate::LOOKAHEAD) {
+                        Some(w) => {
+                            let b = pose.bearing(w);
+                            let d = (w.distance(pose.pos) / WAYPOINT_SCALE).min(1.0);
+                            [d, b.cos(), b.sin()]
+                        }
+                        None => [0.0; 3],
+                    };
                 waypoints.extend(env.waypoint);
                 Planned {
                     pose,
@@ -315,7 +316,10 @@ impl Agent for NeuralSlamAgent {
         let all: Vec<usize> = (0..obs.batch).collect();
         let v = self.encoder.visual(obs, &device);
         let x = self.encoder.step_input(v.clone(), obs, &device);
-        let h = self.encoder.cell.forward(x, memory.hidden.rows(&all, &device));
+        let h = self
+            .encoder
+            .cell
+            .forward(x, memory.hidden.rows(&all, &device));
         let patches = to_vec(self.map_net.logits(v));
         let (due, inputs) = self.update_maps(obs, &patches, memory);
 
@@ -324,7 +328,9 @@ impl Agent for NeuralSlamAgent {
             ActMode::Greedy => None,
         };
         let width = global_policy::input_len(self.cfg.global_cells);
-        let (g_logits, g_value) = self.global.forward(self.rows(inputs.clone(), width, &device));
+        let (g_logits, g_value) = self
+            .global
+            .forward(self.rows(inputs.clone(), width, &device));
         let (g_action, g_log_prob) = choose(&to_vec(g_logits), CHOICES, reborrow(&mut rng));
         let (planned, waypoints) = self.plan(obs, &due, &g_action, memory);
 
@@ -350,7 +356,10 @@ impl Agent for NeuralSlamAgent {
             if tracing {
                 let env = &memory.envs[i];
                 state.notes = serde_json::Map::from_iter([
-                    ("long_term_goal".into(), json!(env.long_term_goal.map(|g| [g.x, g.y]))),
+                    (
+                        "long_term_goal".into(),
+                        json!(env.long_term_goal.map(|g| [g.x, g.y])),
+                    ),
                     ("global".into(), json!(due[i])),
                     ("waypoint".into(), json!(env.waypoint)),
                     (
@@ -382,7 +391,10 @@ impl Agent for NeuralSlamAgent {
         let rows = obs.select_rows(envs);
         let v = self.encoder.visual(&rows, &device);
         let x = self.encoder.step_input(v, &rows, &device);
-        let h = self.encoder.cell.forward(x, memory.hidden.rows(envs, &device));
+        let h = self
+            .encoder
+            .cell
+            .forward(x, memory.hidden.rows(envs, &device));
         let width = global_policy::input_len(self.cfg.global_cells);
         let (mut wp, mut g) = (Vec::new(), Vec::new());
         for &e in envs {
@@ -422,9 +434,9 @@ impl Agent for NeuralSlamAgent {
             .sequence(x, h0, &batch.episode_start, batch.seq_len, batch.batch);
         let (logits, value) = self.local(h, field_tensor(&batch.extras, WAYPOINT, 1.0, &device));
         let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[0]);
-        let (g_logits, g_value) = self
-            .global
-            .forward(field_tensor(&batch.extras, GLOBAL_IN, 1.0, &device));
+        let (g_logits, g_value) =
+            self.global
+                .forward(field_tensor(&batch.extras, GLOBAL_IN, 1.0, &device));
         let (g_log_prob, g_entropy) = log_prob_entropy(g_logits, &batch.actions[1]);
         let Buffer::U8(label) = &batch.info.fields[self.local_map] else {
             unreachable!("local_map is a u8 field (checked when the agent was built)")

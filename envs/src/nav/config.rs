@@ -442,7 +442,9 @@ impl NavConfig {
             "target_rings",
             "must be at most 8 distances in (0, 5] m",
         )?;
-        self.local_map.validate().map_err(|e| e.under("local_map"))?;
+        self.local_map
+            .validate()
+            .map_err(|e| e.under("local_map"))?;
         check(self.reward.slack <= 0.0, "reward.slack", "must be <= 0")?;
         let r = &self.reward;
         for (v, key) in [

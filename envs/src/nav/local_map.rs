@@ -136,7 +136,11 @@ mod tests {
         for r in 0..10 {
             assert_eq!((occ[at(r)], vis[at(r)]), (0, 1), "row {r}: free and seen");
         }
-        assert_eq!((occ[at(10)], vis[at(10)]), (1, 1), "the wall's face is seen");
+        assert_eq!(
+            (occ[at(10)], vis[at(10)]),
+            (1, 1),
+            "the wall's face is seen"
+        );
         for r in 11..24 {
             assert_eq!((occ[at(r)], vis[at(r)]), (1, 0), "row {r}: behind the wall");
         }
@@ -156,8 +160,19 @@ mod tests {
         let short = View { range: 1.0, ..VIEW };
         let bare = NavGrid::new(&Scene::single_room("office", 8.0, 4.0), 0.0, 0.88, 0.1);
         let mut out = vec![0; 2 * 24 * 24];
-        write(&bare, Vec2::new(7.0, 2.0), std::f32::consts::PI, short, &CFG, &mut out);
-        assert_eq!(out[24 * 24 + 15 * 24 + 12], 0, "1.55 m ahead is out of a 1 m range");
+        write(
+            &bare,
+            Vec2::new(7.0, 2.0),
+            std::f32::consts::PI,
+            short,
+            &CFG,
+            &mut out,
+        );
+        assert_eq!(
+            out[24 * 24 + 15 * 24 + 12],
+            0,
+            "1.55 m ahead is out of a 1 m range"
+        );
     }
 
     #[test]
@@ -167,7 +182,10 @@ mod tests {
         // Facing +x, column 12 lies 0.05 m to the right (−y).
         assert!(close(p(0.0, 0, 12), Vec2::new(1.05, 0.95)));
         // Facing +y, right is +x.
-        assert!(close(p(std::f32::consts::FRAC_PI_2, 0, 12), Vec2::new(1.05, 1.05)));
+        assert!(close(
+            p(std::f32::consts::FRAC_PI_2, 0, 12),
+            Vec2::new(1.05, 1.05)
+        ));
         // Column 0 is leftmost: 1.15 m to the left.
         assert!(close(p(0.0, 3, 0), Vec2::new(1.35, 2.15)));
     }
