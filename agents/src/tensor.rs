@@ -57,3 +57,8 @@ pub fn device_of<M: Module>(module: &M) -> Device {
         .next()
         .expect("module has parameters")
 }
+
+/// A `[rows, cols]` tensor of row-major `values`.
+pub fn tensor2(values: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(values, [rows, cols]), device)
+}

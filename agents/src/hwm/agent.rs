@@ -31,7 +31,7 @@ use crate::agent::{
 use crate::distribution::{log_prob_entropy, reborrow};
 use crate::encoder::Encoder;
 use crate::spaces::Spaces;
-use crate::tensor::{device_of, field_tensor, to_vec};
+use crate::tensor::{device_of, field_tensor, tensor2, to_vec};
 
 /// Logit of a padded or non-candidate node.
 pub(super) const MASKED: f32 = -1e9;
@@ -54,10 +54,6 @@ pub struct HwmAgent {
 
 pub(super) fn f32s(batch: &ObsBatch, i: usize) -> Vec<f32> {
     batch.fields[i].to_f32()
-}
-
-pub(super) fn tensor2(values: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
-    Tensor::from_data(TensorData::new(values, [rows, cols]), device)
 }
 
 impl HwmAgent {

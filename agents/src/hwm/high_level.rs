@@ -8,7 +8,7 @@ use hwmrl_envs::ObsBatch;
 use burn::prelude::*;
 use burn::tensor::IndexingUpdateOp;
 
-use super::agent::{f32s, tensor2, HwmAgent, Step, Subgoal, MASKED};
+use super::agent::{f32s, HwmAgent, Step, Subgoal, MASKED};
 use super::config::HwmConfig;
 use super::directions::{self, NUM_DIRECTIONS};
 use super::global_model::GlobalModel;
@@ -23,8 +23,8 @@ use crate::agent::HeadAct;
 use crate::agent::{HeadEval, TrainBatch};
 use crate::distribution::log_prob_entropy;
 use crate::distribution::{choose, log_normaliser};
-use crate::tensor::to_vec;
 use crate::tensor::{device_of, field_tensor, int_tensor};
+use crate::tensor::{tensor2, to_vec};
 
 /// What the high level reads at one step.
 pub(super) struct HighInput<'a> {

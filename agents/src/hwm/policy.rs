@@ -6,7 +6,7 @@
 use burn::prelude::*;
 use hwmrl_envs::ObsBatch;
 
-use super::agent::{f32s, tensor2, HwmAgent, Step, Subgoal};
+use super::agent::{f32s, HwmAgent, Step, Subgoal};
 use super::config::HwmConfig;
 use super::local_model::{LocalPrediction, LocalStep};
 use crate::activation::sigmoid;
@@ -15,7 +15,7 @@ use crate::distribution::choose;
 use crate::init::{POLICY_GAIN, VALUE_GAIN};
 use crate::mlp::{Activation, Mlp};
 use crate::prior::ActionPrior;
-use crate::tensor::{device_of, to_vec};
+use crate::tensor::{device_of, tensor2, to_vec};
 
 /// Distances enter the networks divided by this.
 pub const DIST_SCALE: f32 = 10.0;

@@ -42,7 +42,7 @@ use crate::mapping::{goal_position, navigate, Decision, KeptPlan, Pose};
 use crate::prior::with_prior;
 use crate::semantic_map::f32_row;
 use crate::spaces::Spaces;
-use crate::tensor::{device_of, field_tensor, to_vec};
+use crate::tensor::{device_of, field_tensor, tensor2, to_vec};
 pub use config::NeuralSlamConfig;
 use global_policy::{long_term_goal, summary, GlobalPolicy, CHOICES};
 use mapper::{register, Hits, PatchMapper};
@@ -124,11 +124,6 @@ impl NeuralSlamAgent {
             dense_layer(&self.policy, x.clone(), Nonlinearity::Identity),
             dense_layer(&self.value, x, Nonlinearity::Identity).squeeze_dim::<1>(1),
         )
-    }
-
-    fn rows(&self, values: Vec<f32>, width: usize, device: &Device) -> Tensor<2> {
-        let rows = values.len() / width;
-        Tensor::from_data(TensorData::new(values, [rows, width]), device)
     }
 
     /// Within the success radius by the `goal` observation: the agent stops.
@@ -255,15 +250,6 @@ impl NeuralSlamAgent {
     }
 }
 
-fn head_act(action: Vec<usize>, log_prob: Vec<f32>, value: Vec<f32>, acted: Vec<bool>) -> HeadAct {
-    HeadAct {
-        action,
-        log_prob,
-        value,
-        acted,
-    }
-}
-
 impl Agent for NeuralSlamAgent {
     type Memory = SlamMemory;
 
@@ -328,13 +314,14 @@ impl Agent for NeuralSlamAgent {
             ActMode::Greedy => None,
         };
         let width = global_policy::input_len(self.cfg.global_cells);
-        let (g_logits, g_value) = self
-            .global
-            .forward(self.rows(inputs.clone(), width, &device));
+        let (g_logits, g_value) =
+            self.global
+                .forward(tensor2(inputs.clone(), obs.batch, width, &device));
         let (g_action, g_log_prob) = choose(&to_vec(g_logits), CHOICES, reborrow(&mut rng));
         let (planned, waypoints) = self.plan(obs, &due, &g_action, memory);
 
-        let (logits, value) = self.local(h.clone(), self.rows(waypoints.clone(), 3, &device));
+        let (logits, value) =
+            self.local(h.clone(), tensor2(waypoints.clone(), obs.batch, 3, &device));
         let n = logits.dims()[1];
         let (mut action, log_prob) = choose(&to_vec(logits), n, reborrow(&mut rng));
         memory.hidden.values = to_vec(h);
@@ -378,8 +365,18 @@ impl Agent for NeuralSlamAgent {
         Act {
             env_actions: Actions::Discrete(action.clone()),
             heads: vec![
-                head_act(action, log_prob, to_vec(value), acted),
-                head_act(g_action, g_log_prob, to_vec(g_value), due),
+                HeadAct {
+                    action,
+                    log_prob,
+                    value: to_vec(value),
+                    acted,
+                },
+                HeadAct {
+                    action: g_action,
+                    log_prob: g_log_prob,
+                    value: to_vec(g_value),
+                    acted: due,
+                },
             ],
             extras,
             diagnostics,
@@ -405,8 +402,8 @@ impl Agent for NeuralSlamAgent {
                 false => g.extend(std::iter::repeat_n(0.0, width)),
             }
         }
-        let (_, local) = self.local(h, self.rows(wp, 3, &device));
-        let (_, global) = self.global.forward(self.rows(g, width, &device));
+        let (_, local) = self.local(h, tensor2(wp, envs.len(), 3, &device));
+        let (_, global) = self.global.forward(tensor2(g, envs.len(), width, &device));
         vec![to_vec(local), to_vec(global)]
     }
 

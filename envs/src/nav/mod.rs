@@ -227,14 +227,15 @@ impl NavEnv {
         };
         check_capacity(&probe, cfg)?;
         let (obs_space, idx) = observation_space(cfg);
+        let info_space = info_space(cfg);
         Ok(NavEnv {
             cfg: cfg.clone(),
             pending: None,
             authored,
             obs_space,
             idx,
-            info_space: info_space(cfg),
-            local_map_field: info_space(cfg).index_of("local_map"),
+            local_map_field: info_space.index_of("local_map"),
+            info_space,
             action_space: ActionSpace::Discrete(4),
             rng: ChaCha8Rng::seed_from_u64(0),
             noise: Noise::new(0),
