@@ -7,12 +7,12 @@
 
 use burn::nn::Linear;
 use burn::prelude::*;
-use burn::tensor::activation::relu;
 use hwmrl_envs::nav::local_map::patch_point;
 use hwmrl_envs::nav::LocalMapConfig;
 
 use crate::activation::Nonlinearity;
 use crate::dense::dense_layer;
+use crate::hwm::losses::{bce_with_logits, masked_mean};
 use crate::init::{linear, HIDDEN_GAIN};
 use crate::mapping::projection::clear_footprint;
 use crate::mapping::{Body, MapGrid, Pose};
@@ -61,13 +61,6 @@ impl Hits {
     }
 }
 
-/// Binary cross-entropy of `logits` against 0/1 `targets`, elementwise, computed stably:
-/// max(z, 0) − z·y + ln(1 + e^−|z|).
-fn bce(logits: Tensor<2>, targets: Tensor<2>) -> Tensor<2> {
-    let soft = logits.clone().abs().neg().exp().log1p();
-    relu(logits.clone()) - logits * targets + soft
-}
-
 impl PatchMapper {
     pub fn new(d_in: usize, hidden: usize, cells: usize, device: &Device) -> Self {
         Self {
@@ -94,11 +87,8 @@ impl PatchMapper {
         let y = Tensor::<2>::from_data(TensorData::new(y, [rows, 2 * n]), &device);
         let (occ_y, vis_y) = (y.clone().narrow(1, 0, n), y.narrow(1, n, n));
         let (occ_z, vis_z) = (logits.clone().narrow(1, 0, n), logits.narrow(1, n, n));
-        let visible = hits.occupied.1.max(1) as f32;
-        let occ = (bce(occ_z, occ_y) * vis_y.clone())
-            .sum()
-            .div_scalar(visible);
-        let vis = bce(vis_z, vis_y).mean();
+        let occ = masked_mean(bce_with_logits(occ_z, occ_y), vis_y.clone());
+        let vis = bce_with_logits(vis_z, vis_y).mean();
         (occ + vis, hits)
     }
 }
