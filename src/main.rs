@@ -491,6 +491,7 @@ fn experiment(cmd: ExperimentCommand) -> Result<(), Failure> {
             }
             let spec = experiment::load(&file)?;
             let cells = cell::resolve(&spec)?;
+            run::check_shared(&spec, &cells, &results)?;
             let stop = stop_on_ctrl_c()?;
             let opts = run::RunOptions {
                 runs,

@@ -150,11 +150,16 @@ fn the_smoke_experiment_runs_and_reports_every_cell() {
     }
 }
 
-/// One method, one family, two seeds of about twenty short updates, checkpointed every update.
-fn killable_experiment(dir: &Path) -> PathBuf {
+/// An experiment file of tiny ppo_nav cells (16² images, updates of 32 env steps,
+/// checkpointed every update) on one family; `methods` are YAML list items of that config.
+fn tiny_experiment(methods: &[&str], seeds: &str, total_steps: u32, episodes: u32) -> String {
     let ppo = common::workspace().join("configs/ppo_nav.yaml");
-    let text = format!(
-        "methods:\n  - {{name: ppo, config: '{}'}}\nseeds: [0, 1]\nfamilies: {{apartment: {{}}}}
+    let methods: String = methods
+        .iter()
+        .map(|m| format!("  - {{config: '{}', {m}}}\n", ppo.display()))
+        .collect();
+    format!(
+        "methods:\n{methods}seeds: {seeds}\nfamilies: {{apartment: {{}}}}
 set:
   env.num_envs: 2
   env.threads: 1
@@ -162,16 +167,19 @@ set:
   env.nav.max_steps: 20
   trainer.n_steps: 16
   trainer.batch_size: 32
-  trainer.total_steps: 640
+  trainer.total_steps: {total_steps}
   trainer.checkpoint_every: 1
   logging.tensorboard: false
   logging.progress: lines
-eval: {{scenarios: [dense], episodes: 2, sweep: {{counts: [2], episodes: 1}}}}
-",
-        ppo.display()
-    );
+eval: {{scenarios: [dense], episodes: {episodes}, sweep: {{counts: [2], episodes: 1}}}}
+"
+    )
+}
+
+/// One method, one family, two seeds of twenty short updates.
+fn killable_experiment(dir: &Path) -> PathBuf {
     let path = dir.join("kill.yaml");
-    std::fs::write(&path, text).unwrap();
+    std::fs::write(&path, tiny_experiment(&["name: ppo"], "[0, 1]", 640, 2)).unwrap();
     path
 }
 
@@ -249,6 +257,60 @@ fn a_run_killed_mid_cell_completes_on_the_rerun_without_losing_or_duplicating_a_
     succeed(&mut report(&file, &tmp.path().join("results"), &docs));
     let text = std::fs::read_to_string(docs.join("kill.md")).unwrap();
     assert!(text.contains("| ppo (reference) | 2/2 |"), "{text}");
+}
+
+#[test]
+fn a_method_with_results_from_shares_the_cells_of_another_experiments_row() {
+    let tmp = common::tempdir();
+    let write = |name: &str, methods: &[&str], steps: u32, episodes: u32| {
+        let path = tmp.path().join(format!("{name}.yaml"));
+        let text = tiny_experiment(methods, "[0]", steps, episodes);
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let first = write("first", &["name: ppo"], 64, 2);
+    succeed(&mut run(&first, tmp.path()));
+    let cell = tmp.path().join("results/first/ppo/apartment/seed-0");
+    let before = std::fs::read(cell.join("cell.json")).unwrap();
+
+    let shared = &["name: again, results_from: first/ppo"];
+    let second = write("second", shared, 64, 2);
+    let out = succeed(&mut run(&second, tmp.path()));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("0 cells finished, 1 already had a result"),
+        "{stdout}"
+    );
+    assert!(!tmp.path().join("results/second").exists());
+    assert_eq!(std::fs::read(cell.join("cell.json")).unwrap(), before);
+    let docs = tmp.path().join("docs");
+    succeed(&mut report(&second, &tmp.path().join("results"), &docs));
+    let text = std::fs::read_to_string(docs.join("second.md")).unwrap();
+    assert!(
+        text.contains("| again (= first/ppo) | apartment | 1/1 (0) |"),
+        "{text}"
+    );
+
+    // Another budget, or another protocol, is another row: a located error, nothing run.
+    for (name, steps, episodes, why) in [
+        ("budget", 96, 2, "was trained with another config"),
+        (
+            "protocol",
+            64,
+            3,
+            "has no `dense` evaluation of the same protocol",
+        ),
+    ] {
+        let file = write(name, shared, steps, episodes);
+        let out = run(&file, tmp.path()).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(stderr.contains(&format!("{name}.yaml")), "{stderr}");
+        assert!(stderr.contains("methods.0.results_from"), "{stderr}");
+        assert!(stderr.contains(why), "{stderr}");
+        assert!(!tmp.path().join("runs").join(name).exists());
+    }
+    assert_eq!(std::fs::read(cell.join("cell.json")).unwrap(), before);
 }
 
 /// The fixture: hand-made result folders of two methods on two families, three seeds (one

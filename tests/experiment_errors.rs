@@ -72,6 +72,12 @@ const CASES: &[Case] = &[
         in_report: true,
     },
     Case {
+        name: "results_from that is no EXPERIMENT/METHOD",
+        text: "methods:\n  - {name: a, config: '{ws}/configs/ppo_nav.yaml', results_from: table1}\nseeds: [0]\nfamilies: {apartment: {}}\n",
+        expect: ":2: methods.0.results_from: `table1`: must be EXPERIMENT/METHOD, e.g. `table1/hwm`",
+        in_report: true,
+    },
+    Case {
         name: "a method name that is no folder name",
         text: "methods:\n  - {name: 'a/b', config: '{ws}/configs/ppo_nav.yaml'}\nseeds: [0]\nfamilies: {apartment: {}}\n",
         expect: ":2: methods.0.name: `a/b`: must be a folder name",

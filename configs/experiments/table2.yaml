@@ -5,8 +5,10 @@
 #   hwmrl experiment report configs/experiments/table2.yaml   # docs/results/table2.md
 #
 methods:
+  # The same training and protocol as table1's hwm row: its cells serve both tables.
   - name: full
     config: configs/hwm_nav.yaml
+    results_from: table1/hwm
     paper:
       apartment: {sr: {mean: 0.752, sd: 0.023}, spl: {mean: 0.558, sd: 0.025}, cr: {mean: 0.197, sd: 0.026}}
   - name: no_global

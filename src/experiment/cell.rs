@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use hwmrl_envs::check::Invalid;
 use hwmrl_envs::nav::ObstaclePreset;
 
+use super::results::seed_folder;
 use super::spec::{EvalProtocol, LoadedSpec};
 use crate::config::{ConfigError, EnvConfig, Experiment, Loaded};
 use crate::preflight;
@@ -20,6 +21,9 @@ pub struct Cell {
     pub family: String,
     pub seed: u64,
     pub config: Experiment,
+    /// `EXPERIMENT/METHOD/FAMILY`, below the results and runs roots: the method's own, or
+    /// that of the row it shares its results with.
+    pub folder: PathBuf,
 }
 
 impl Cell {
@@ -29,9 +33,14 @@ impl Cell {
         cell_path(&self.method, &self.family, self.seed)
     }
 
-    /// The cell's folder below `root/EXPERIMENT`.
-    pub fn dir(&self, root: &Path, experiment: &str) -> PathBuf {
-        root.join(experiment).join(self.id())
+    /// The folder that holds the cell's seed folder below `root`.
+    pub fn parent(&self, root: &Path) -> PathBuf {
+        root.join(&self.folder)
+    }
+
+    /// The cell's own folder below `root` (its run directory, or its result folder).
+    pub fn dir(&self, root: &Path) -> PathBuf {
+        self.parent(root).join(seed_folder(self.seed))
     }
 }
 
@@ -135,6 +144,7 @@ pub fn resolve(spec: &LoadedSpec) -> Result<Vec<Cell>, ConfigError> {
                     family: family.clone(),
                     seed,
                     config: loaded.config,
+                    folder: method.folder(&spec.name).join(family),
                 });
             }
         }

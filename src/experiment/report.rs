@@ -250,8 +250,12 @@ fn cells_table(spec: &ExperimentSpec, results: &Collected) -> String {
                     seeds.join(", ")
                 )
             };
+            let name = match &m.results_from {
+                Some(from) => format!("{} (= {from})", m.name),
+                None => m.name.clone(),
+            };
             s += &row(&[
-                m.name.clone(),
+                name,
                 family.clone(),
                 present,
                 if commits.is_empty() {

@@ -18,7 +18,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::provenance::Commit;
-use super::spec::Metric;
+use super::report::preset_name;
+use super::spec::{EvalProtocol, Metric};
 use crate::checkpoint::write_synced;
 
 /// `cell.json`.
@@ -207,6 +208,32 @@ pub fn read_cell(parent: &Path, seed: u64) -> Result<Option<CellResult>, Results
         sweep,
         val_sr,
     }))
+}
+
+/// How a cell's stored evaluations differ from `eval` (scenarios, episodes, seed, policy,
+/// sweep), or `None` when they are its protocol.
+pub fn protocol_difference(dir: &Path, eval: &EvalProtocol) -> Option<String> {
+    let same = |v: &serde_json::Value, episodes: usize| {
+        v["episodes"] == episodes
+            && v["seed"] == eval.seed
+            && v["policy"] == serde_json::to_value(eval.policy).unwrap_or_default()
+    };
+    for scenario in &eval.scenarios {
+        let name = preset_name(scenario);
+        let path = dir.join("eval").join(format!("{name}.json"));
+        if !read_json(&path).is_ok_and(|v| same(&v, eval.episodes)) {
+            return Some(format!("has no `{name}` evaluation of the same protocol"));
+        }
+    }
+    let sweep = read_json(&dir.join("sweep.json")).unwrap_or_default();
+    let points = sweep.as_array().map_or(&[][..], Vec::as_slice);
+    let counts: Vec<u64> = points
+        .iter()
+        .filter(|p| same(&p["eval"], eval.sweep.episodes))
+        .filter_map(|p| p["pedestrians"].as_u64())
+        .collect();
+    let wanted: Vec<u64> = eval.sweep.counts.iter().map(|&c| c as u64).collect();
+    (counts != wanted).then(|| "has another density sweep".to_string())
 }
 
 fn read_json(path: &Path) -> Result<serde_json::Value, ResultsError> {

@@ -11,10 +11,11 @@ use std::time::Instant;
 
 use super::cell::{eval_cases, eval_env, Cell, EvalCase};
 use super::provenance::{self, Commit};
+use super::report::preset_name;
 use super::results::{self, CellInfo, Files, SweepPoint};
 use super::spec::LoadedSpec;
 use crate::checkpoint;
-use crate::config::to_yaml;
+use crate::config::{to_yaml, ConfigError};
 use crate::eval::{evaluate, EvalOptions, EvalReport};
 use crate::progress::ProgressReporter;
 use crate::trainer::{train, TrainError, TrainOptions};
@@ -72,7 +73,7 @@ pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
     let pending: Vec<&Cell> = selected
         .iter()
         .copied()
-        .filter(|c| !results::is_done(&result_parent(c, spec, opts), c.seed))
+        .filter(|c| !results::is_done(&c.parent(&opts.results), c.seed))
         .collect();
     summary.skipped = selected.len() - pending.len();
     eprintln!(
@@ -115,11 +116,38 @@ pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
     done.into_inner().unwrap_or_else(|p| p.into_inner())
 }
 
-fn result_parent(cell: &Cell, spec: &LoadedSpec, opts: &RunOptions) -> PathBuf {
-    opts.results
-        .join(&spec.name)
-        .join(&cell.method)
-        .join(&cell.family)
+/// Every result a method shares with another experiment's row (`results_from`) must be of
+/// this cell's config and protocol; otherwise the two rows are not the same and sharing them
+/// would mix two experiments in one table.
+pub fn check_shared(spec: &LoadedSpec, cells: &[Cell], results: &Path) -> Result<(), ConfigError> {
+    for (i, m) in spec.spec().methods.iter().enumerate() {
+        let Some(from) = &m.results_from else {
+            continue;
+        };
+        for cell in cells.iter().filter(|c| c.method == m.name) {
+            let dir = cell.dir(results);
+            if !results::is_done(&cell.parent(results), cell.seed) {
+                continue;
+            }
+            let stored = std::fs::read_to_string(dir.join("config.yaml")).unwrap_or_default();
+            let why = if stored != to_yaml(&cell.config) {
+                Some("was trained with another config".to_string())
+            } else {
+                results::protocol_difference(&dir, &spec.spec().eval)
+            };
+            if let Some(why) = why {
+                return Err(spec.error(
+                    &format!("methods.{i}.results_from"),
+                    format!(
+                        "`{from}`: {} {why} than `{}` here; give the method its own results",
+                        dir.display(),
+                        m.name
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Train (or resume), evaluate and write one cell.
@@ -129,7 +157,7 @@ fn run_cell(
     opts: &RunOptions,
     commit: &Commit,
 ) -> Result<Outcome, CellError> {
-    let run_dir = cell.dir(&opts.runs, &spec.name);
+    let run_dir = cell.dir(&opts.runs);
     let config_yaml = to_yaml(&cell.config);
     let resume = prepare_run(&run_dir, &config_yaml)?;
     let steps_before = if resume {
@@ -176,7 +204,7 @@ fn run_cell(
     files.insert("config.yaml".into(), config_yaml.into_bytes());
     let curve = results::validation_rows(&run_dir.join("metrics.jsonl"));
     files.insert("curve.json".into(), pretty(&curve));
-    let parent = result_parent(cell, spec, opts);
+    let parent = cell.parent(&opts.results);
     results::write_cell(&parent, cell.seed, &files).map_err(io(&parent))?;
     Ok(Outcome::Finished)
 }
@@ -231,7 +259,7 @@ fn evaluations(spec: &LoadedSpec, cell: &Cell, run_dir: &Path) -> Result<Files, 
         let report: EvalReport = evaluate(&cell.config, &env, run_dir, opts)?;
         match case {
             EvalCase::Scenario(p) => {
-                let name = to_yaml(&p).trim_end().to_string();
+                let name = preset_name(&p);
                 files.insert(format!("eval/{name}.json").into(), pretty(&report));
             }
             EvalCase::Pedestrians(n) => sweep.push(SweepPoint {

@@ -7,6 +7,9 @@
 //!   - {name: hwm, config: configs/hwm_nav.yaml,
 //!      paper: {apartment: {sr: {mean: 0.752, sd: 0.023}}}}
 //!   - {name: ppo_e2e, config: configs/ppo_nav.yaml}
+//!   - {name: full, config: configs/hwm_nav.yaml,
+//!      results_from: table1/hwm} # the same training as another experiment's row: its
+//!                                # cells are shared, not trained twice
 //! reference: hwm                 # Welch's p of every other method is against this one
 //! seeds: [0, 1, 2, 3, 4]
 //! set: {trainer.total_steps: 3000000}    # overrides of every cell (`--set` key paths)
@@ -61,6 +64,22 @@ pub struct Method {
     /// The paper's numbers for this method, by family.
     #[serde(default)]
     pub paper: BTreeMap<String, PaperNumbers>,
+    /// `EXPERIMENT/METHOD`: this row is that row of another experiment (the same config and
+    /// evaluation protocol), so its cells live in that row's folders: trained once, counted
+    /// in both reports. `experiment run` checks that a shared result matches this row.
+    #[serde(default)]
+    pub results_from: Option<String>,
+}
+
+impl Method {
+    /// `EXPERIMENT/METHOD`: where this method's result folders (and run directories) are,
+    /// below the results (runs) root.
+    pub fn folder(&self, experiment: &str) -> PathBuf {
+        match &self.results_from {
+            Some(from) => PathBuf::from(from),
+            None => Path::new(experiment).join(&self.name),
+        }
+    }
 }
 
 /// The paper's mean ± SD of each metric it reports (on the headline scenario).
@@ -232,12 +251,7 @@ impl ExperimentSpec {
     fn check_methods(&self) -> Result<(), Invalid> {
         for (i, m) in self.methods.iter().enumerate() {
             let key = format!("methods.{i}.name");
-            let folder_safe = !m.name.is_empty()
-                && m.name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c))
-                && !m.name.starts_with('.');
-            check(folder_safe, &key, || {
+            check(folder_safe(&m.name), &key, || {
                 format!(
                     "`{}`: must be a folder name (letters, digits, `_`, `-`, `.`; not starting with `.`)",
                     m.name
@@ -251,6 +265,14 @@ impl ExperimentSpec {
             }
             for family in m.paper.keys() {
                 known_family(&format!("methods.{i}.paper.{family}"), family)?;
+            }
+            if let Some(from) = &m.results_from {
+                let parts: Vec<&str> = from.split('/').collect();
+                check(
+                    parts.len() == 2 && parts.iter().all(|p| folder_safe(p)),
+                    &format!("methods.{i}.results_from"),
+                    || format!("`{from}`: must be EXPERIMENT/METHOD, e.g. `table1/hwm`"),
+                )?;
             }
         }
         Ok(())
@@ -317,6 +339,15 @@ fn check_sets(key: &str, sets: &serde_yaml::Mapping) -> Result<(), Invalid> {
         })?;
     }
     Ok(())
+}
+
+/// A name usable as a folder: letters, digits, `_`, `-`, `.`, not starting with `.`.
+fn folder_safe(name: &str) -> bool {
+    !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c))
+        && !name.starts_with('.')
 }
 
 /// The index of the first item that equals an earlier one.

@@ -34,7 +34,7 @@ impl Collected {
         let mut cells = BTreeMap::new();
         for m in &spec.methods {
             for family in spec.families.keys() {
-                let parent = results.join(experiment).join(&m.name).join(family);
+                let parent = results.join(m.folder(experiment)).join(family);
                 let mut present = Vec::new();
                 for &seed in &spec.seeds {
                     if let Some(cell) = read_cell(&parent, seed)? {
