@@ -5,7 +5,8 @@
 //! approximation, Eigen's `generic_fast_tanh_float`, max error a few ulp; σ(x) = (1 +
 //! tanh(x/2)) / 2), and the backward reads the derivative off the output y: tanh′ = 1 − y²,
 //! σ′ = y(1 − y). [`crate::dense`] applies the same activations fused with a dense layer. Both
-//! ops are implemented for Flex, the backend hwmrl builds with, and autodiff over it.
+//! ops are implemented for Flex, the backend hwmrl builds with, and autodiff over it; on any
+//! other device (`wgpu`) they run burn's own ops ([`activate_with_burn`]).
 
 use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
 use burn::backend::autodiff::grads::Gradients;
@@ -158,11 +159,27 @@ impl<C: CheckpointStrategy> ActivationOps for Autodiff<Flex, C> {
     }
 }
 
+/// act(x): the project's op on flex, burn's elsewhere.
 pub fn activate<const D: usize>(x: Tensor<D>, act: Nonlinearity) -> Tensor<D> {
+    if !crate::tensor::is_flex(&x.device()) {
+        return activate_with_burn(x, act);
+    }
     Tensor::from_dispatch(<Dispatch as ActivationOps>::activate(
         x.into_dispatch(),
         act,
     ))
+}
+
+/// act(x) with burn's own ops: the fallback on devices other than flex, and the tests'
+/// reference.
+pub fn activate_with_burn<const D: usize>(x: Tensor<D>, act: Nonlinearity) -> Tensor<D> {
+    use burn::tensor::activation as burn_act;
+    match act {
+        Nonlinearity::Identity => x,
+        Nonlinearity::Tanh => burn_act::tanh(x),
+        Nonlinearity::Sigmoid => burn_act::sigmoid(x),
+        Nonlinearity::Relu => burn_act::relu(x),
+    }
 }
 
 pub fn tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
@@ -192,12 +209,12 @@ mod tests {
         for (ours, theirs) in [
             (
                 tanh as fn(Tensor<2>) -> Tensor<2>,
-                burn::tensor::activation::tanh as fn(Tensor<2>) -> Tensor<2>,
+                (|x| activate_with_burn(x, Nonlinearity::Tanh)) as fn(Tensor<2>) -> Tensor<2>,
             ),
-            (sigmoid, burn::tensor::activation::sigmoid),
+            (sigmoid, |x| activate_with_burn(x, Nonlinearity::Sigmoid)),
             (
                 |x| activate(x, Nonlinearity::Relu),
-                burn::tensor::activation::relu,
+                |x| activate_with_burn(x, Nonlinearity::Relu),
             ),
         ] {
             let x1 = Tensor::<2>::from_floats(data, &device).require_grad();

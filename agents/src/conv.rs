@@ -7,7 +7,8 @@
 //! input plane once per output channel, strided, and its im2col path converts every input to
 //! NHWC, zeroes its outputs and records bias and activation as separate ops. Here each layer is
 //! one im2col pass, one `gemm` call (the crate flex itself uses) and the activation in place.
-//! The layout stays NCHW, so parameters and checkpoints are those of burn's `Conv2d`.
+//! The layout stays NCHW, so parameters and checkpoints are those of burn's `Conv2d`. On any
+//! device other than flex (`wgpu`) it runs burn's own convolution ([`conv2d_act_with_burn`]).
 
 use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
 use burn::backend::autodiff::grads::Gradients;
@@ -23,7 +24,7 @@ use burn::tensor::DType;
 
 use rayon::prelude::*;
 
-use crate::activation::{owned, Nonlinearity};
+use crate::activation::{activate_with_burn, owned, Nonlinearity};
 use crate::dense::{matmul, product};
 
 /// im2col and col2im values per parallel task: below this a layer's copy stays on one thread.
@@ -300,6 +301,9 @@ pub fn conv2d_act(
     win: Window,
     act: Nonlinearity,
 ) -> Tensor<4> {
+    if !crate::tensor::is_flex(&x.device()) {
+        return conv2d_act_with_burn(x, weight, bias, win, act);
+    }
     Tensor::from_dispatch(<Dispatch as ConvOps>::conv2d_act(
         x.into_dispatch(),
         weight.into_dispatch(),
@@ -307,6 +311,23 @@ pub fn conv2d_act(
         win,
         act,
     ))
+}
+
+/// act(conv(x, W) + b) with burn's own ops: the fallback on devices other than flex, and the
+/// tests' reference.
+pub fn conv2d_act_with_burn(
+    x: Tensor<4>,
+    weight: Tensor<4>,
+    bias: Tensor<1>,
+    win: Window,
+    act: Nonlinearity,
+) -> Tensor<4> {
+    let (s, p) = (win.stride, win.pad);
+    let options = burn::tensor::ops::ConvOptions::new([s, s], [p, p], [1, 1], 1);
+    activate_with_burn(
+        burn::tensor::module::conv2d(x, weight, Some(bias), options),
+        act,
+    )
 }
 
 /// `layer` followed by `act`. The layer is one the agents build: a square kernel and stride,
@@ -396,6 +417,24 @@ mod tests {
                 close(b.grad(&g1).unwrap(), b.grad(&g2).unwrap());
                 assert!(w.grad(&g1).unwrap().abs().sum().into_scalar::<f32>() > 0.1);
             }
+        }
+    }
+
+    /// What runs off flex is burn's own layer.
+    #[test]
+    fn the_fallback_is_burns_conv2d() {
+        let device = Device::flex();
+        for (stride, pad) in [(2, 1), (1, 0)] {
+            let layer = Conv2dConfig::new([3, 5], [3, 3])
+                .with_stride([stride, stride])
+                .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
+                .init(&device);
+            let x = values([2, 3, 9, 9], 0.71, &device);
+            let bias = layer.bias.as_ref().unwrap().val();
+            let win = Window { stride, pad };
+            let ours =
+                conv2d_act_with_burn(x.clone(), layer.weight.val(), bias, win, Nonlinearity::Relu);
+            close(ours, reference(&layer, x, Nonlinearity::Relu));
         }
     }
 

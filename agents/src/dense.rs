@@ -5,7 +5,7 @@
 //! not the arithmetic, is most of a gradient step. Here the forward is one matrix product onto
 //! the bias and one pass for the activation, the backward one pass (act′ from y, bias
 //! gradient) and the two products. It is implemented for Flex, the backend hwmrl builds with,
-//! and autodiff over it.
+//! and autodiff over it; on any other device (`wgpu`) [`dense`] runs burn's own ops.
 
 use burn::backend::autodiff::checkpoint::{base::Checkpointer, strategy::CheckpointStrategy};
 use burn::backend::autodiff::grads::Gradients;
@@ -18,7 +18,7 @@ use burn::nn::Linear;
 use burn::prelude::*;
 use burn::tensor::DType;
 
-use crate::activation::{owned, Nonlinearity};
+use crate::activation::{activate_with_burn, owned, Nonlinearity};
 
 #[backend_extension(Flex, Autodiff)]
 pub trait DenseOps: Backend {
@@ -160,14 +160,23 @@ impl<C: CheckpointStrategy> DenseOps for Autodiff<Flex, C> {
     }
 }
 
-/// act(x·W + b) for x [rows, in], W [in, out], b [out].
+/// act(x·W + b) for x [rows, in], W [in, out], b [out]: one op on flex, burn's elsewhere.
 pub fn dense(x: Tensor<2>, w: Tensor<2>, b: Tensor<1>, act: Nonlinearity) -> Tensor<2> {
+    if !crate::tensor::is_flex(&x.device()) {
+        return dense_with_burn(x, w, b, act);
+    }
     Tensor::from_dispatch(<Dispatch as DenseOps>::dense(
         x.into_dispatch(),
         w.into_dispatch(),
         b.into_dispatch(),
         act,
     ))
+}
+
+/// act(x·W + b) with burn's own ops: the fallback on devices other than flex, and the tests'
+/// reference.
+pub fn dense_with_burn(x: Tensor<2>, w: Tensor<2>, b: Tensor<1>, act: Nonlinearity) -> Tensor<2> {
+    activate_with_burn(x.matmul(w) + b.unsqueeze_dim::<2>(0), act)
 }
 
 /// `layer` (which has a bias) followed by `act`.
@@ -179,18 +188,10 @@ pub fn dense_layer(layer: &Linear, x: Tensor<2>, act: Nonlinearity) -> Tensor<2>
 #[cfg(test)]
 mod tests {
     use super::*;
-    use burn::tensor::activation::{relu, sigmoid, tanh};
     use burn::tensor::Tolerance;
 
-    fn reference(x: Tensor<2>, w: Tensor<2>, b: Tensor<1>, act: Nonlinearity) -> Tensor<2> {
-        let z = x.matmul(w) + b.unsqueeze_dim::<2>(0);
-        match act {
-            Nonlinearity::Identity => z,
-            Nonlinearity::Tanh => tanh(z),
-            Nonlinearity::Sigmoid => sigmoid(z),
-            Nonlinearity::Relu => relu(z),
-        }
-    }
+    /// burn's own ops: the fallback off flex.
+    use super::dense_with_burn as reference;
 
     const NONLINEARITIES: [Nonlinearity; 4] = [
         Nonlinearity::Identity,

@@ -62,3 +62,18 @@ pub fn device_of<M: Module>(module: &M) -> Device {
 pub fn tensor2(values: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(values, [rows, cols]), device)
 }
+
+/// Whether `device` is flex (or autodiff over flex): the backend the project's own ops
+/// ([`crate::dense`], [`crate::activation`], [`crate::conv`]) are written for. On any other
+/// device they fall back to burn's ops.
+pub fn is_flex(device: &Device) -> bool {
+    use burn::backend::DispatchDevice;
+    match device.as_dispatch() {
+        DispatchDevice::Flex(_) => true,
+        DispatchDevice::Autodiff(inner) => {
+            matches!(inner.clone().inner(), DispatchDevice::Flex(_))
+        }
+        #[allow(unreachable_patterns)]
+        _ => false,
+    }
+}
