@@ -8,9 +8,10 @@ use std::sync::Arc;
 use clap::{Parser, Subcommand};
 
 use hwmrl::config::{self, Experiment, Loaded};
+use hwmrl::distributed::Collective;
 use hwmrl::preflight;
 use hwmrl::progress::ProgressReporter;
-use hwmrl::trainer::{train, TrainOptions};
+use hwmrl::trainer::{train_with, TrainOptions};
 
 // Training allocates many short-lived tensors; mimalloc makes that markedly cheaper than glibc.
 #[global_allocator]
@@ -50,6 +51,10 @@ enum Command {
         /// Stop after this many updates (the schedules still span the whole run).
         #[arg(long)]
         updates: Option<usize>,
+        /// Envs of each MPI rank (under `mpirun`; the same as `--set env.num_envs=N`, which
+        /// is per rank there).
+        #[arg(long, value_name = "N")]
+        envs_per_rank: Option<usize>,
     },
     /// Print the fully resolved config.
     Config {
@@ -253,70 +258,25 @@ fn run(cli: Cli) -> Result<(), Failure> {
             seed,
             resume,
             updates,
+            envs_per_rank,
         } => {
-            if let Some(seed) = seed {
-                sets.push(format!("seed={seed}"));
+            if let Some(n) = envs_per_rank {
+                sets.push(format!("env.num_envs={n}"));
             }
-            let run_dir_given = run_dir.is_some();
-            let (config_path, run_dir, resuming) = match (resume, config, run_dir) {
-                (Some(dir), _, None) => (dir.join("config.yaml"), dir, true),
-                (Some(_), _, Some(_)) => {
-                    return Err(fail(
-                        2,
-                        "--resume names the run directory; do not also give --run-dir",
-                    ))
-                }
-                (None, Some(config), run_dir) => {
-                    let dir = run_dir.unwrap_or_else(|| default_run_dir(&config, seed));
-                    (config, dir, false)
-                }
-                (None, None, _) => {
-                    return Err(fail(2, "train needs --config FILE (or --resume RUN_DIR)"))
-                }
-            };
-            let loaded: Loaded<Experiment> = preflight::load(&config_path, &sets)?;
-            if !loaded.config.agent.trainable() {
-                let why = format!(
-                    "agent `{}` has nothing to train; evaluate it with `hwmrl eval --config FILE`",
-                    loaded.config.agent.name()
+            // One rank's failure must stop the others, which may be waiting for it in a
+            // collective operation (a rank that returned would wait for them in MPI's finalise).
+            let ranks = hwmrl::distributed::init().map_err(|e| fail(2, e))?;
+            let trained = train_command(config, sets, run_dir, seed, resume, updates, &*ranks);
+            if let (Err(f), true) = (&trained, ranks.size() > 1) {
+                eprintln!(
+                    "error: rank {} of {}: {}",
+                    ranks.rank(),
+                    ranks.size(),
+                    f.message
                 );
-                let err = hwmrl::envs::check::Invalid::new("agent.name", why);
-                return Err(loaded.locate(err).into());
+                ranks.abort(f.code.into());
             }
-            if !resuming {
-                // Without a checkpoint a run directory holds nothing to resume: start over.
-                if hwmrl::checkpoint::exists(&run_dir) {
-                    return Err(fail(
-                        2,
-                        format!(
-                            "--run-dir {}: already holds a run; use --resume {0} to continue it",
-                            run_dir.display()
-                        ),
-                    ));
-                }
-                write_config(&run_dir, run_dir_given, &loaded.config)?;
-            }
-            let stop = stop_on_ctrl_c()?;
-            let opts = TrainOptions {
-                run_dir: run_dir.clone(),
-                resume: resuming,
-                max_updates: updates,
-                stop,
-                progress: ProgressReporter::from_config(loaded.config.logging.progress),
-            };
-            let summary = train(&loaded.config, &opts).map_err(|e| fail(1, e))?;
-            println!(
-                "{} after {} updates, {} env steps; run directory: {}",
-                if summary.interrupted {
-                    "stopped"
-                } else {
-                    "finished"
-                },
-                summary.updates,
-                summary.env_steps,
-                run_dir.display()
-            );
-            Ok(())
+            trained
         }
         Command::BenchTrain {
             config,
@@ -471,6 +431,87 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
     }
+}
+
+/// `hwmrl train`, as one of `ranks` (rank 0 writes the run directory and reports).
+fn train_command(
+    config: Option<PathBuf>,
+    mut sets: Vec<String>,
+    run_dir: Option<PathBuf>,
+    seed: Option<u64>,
+    resume: Option<PathBuf>,
+    updates: Option<usize>,
+    ranks: &dyn Collective,
+) -> Result<(), Failure> {
+    if let Some(seed) = seed {
+        sets.push(format!("seed={seed}"));
+    }
+    let run_dir_given = run_dir.is_some();
+    let (config_path, run_dir, resuming) = match (resume, config, run_dir) {
+        (Some(dir), _, None) => (dir.join("config.yaml"), dir, true),
+        (Some(_), _, Some(_)) => {
+            return Err(fail(
+                2,
+                "--resume names the run directory; do not also give --run-dir",
+            ))
+        }
+        (None, Some(config), run_dir) => {
+            // Rank 0's: the default name holds the time.
+            let dir = run_dir.unwrap_or_else(|| default_run_dir(&config, seed));
+            (
+                config,
+                hwmrl::distributed::broadcast_path(ranks, dir),
+                false,
+            )
+        }
+        (None, None, _) => return Err(fail(2, "train needs --config FILE (or --resume RUN_DIR)")),
+    };
+    let loaded: Loaded<Experiment> = preflight::load(&config_path, &sets)?;
+    if !loaded.config.agent.trainable() {
+        let why = format!(
+            "agent `{}` has nothing to train; evaluate it with `hwmrl eval --config FILE`",
+            loaded.config.agent.name()
+        );
+        let err = hwmrl::envs::check::Invalid::new("agent.name", why);
+        return Err(loaded.locate(err).into());
+    }
+    if !resuming && ranks.rank() == 0 {
+        // Without a checkpoint a run directory holds nothing to resume: start over.
+        if hwmrl::checkpoint::exists(&run_dir) {
+            return Err(fail(
+                2,
+                format!(
+                    "--run-dir {}: already holds a run; use --resume {0} to continue it",
+                    run_dir.display()
+                ),
+            ));
+        }
+        write_config(&run_dir, run_dir_given, &loaded.config)?;
+    }
+    let stop = stop_on_ctrl_c()?;
+    let opts = TrainOptions {
+        run_dir: run_dir.clone(),
+        resume: resuming,
+        max_updates: updates,
+        stop,
+        progress: ProgressReporter::from_config(loaded.config.logging.progress),
+    };
+    let summary = train_with(&loaded.config, &opts, ranks).map_err(|e| fail(1, e))?;
+    if ranks.rank() > 0 {
+        return Ok(());
+    }
+    println!(
+        "{} after {} updates, {} env steps; run directory: {}",
+        if summary.interrupted {
+            "stopped"
+        } else {
+            "finished"
+        },
+        summary.updates,
+        summary.env_steps,
+        run_dir.display()
+    );
+    Ok(())
 }
 
 fn experiment(cmd: ExperimentCommand) -> Result<(), Failure> {

@@ -1,6 +1,10 @@
 //! The PPO update, top to bottom: clipped surrogate, (optionally clipped) value loss, entropy
 //! bonus and weighted auxiliary losses; one global gradient norm; optional target-KL stop.
 //! Conventions follow Stable-Baselines3 (value loss = MSE, approx_kl = E[(r − 1) − log r]).
+//! Over several ranks ([`crate::distributed`]) each minibatch's gradients are averaged before
+//! the clip (one all-reduce per minibatch), advantages are normalised with every rank's
+//! minibatch (two sums per epoch) and the target-KL stop uses the ranks' mean KL; with one
+//! process those steps leave every value as it was.
 
 use std::collections::BTreeMap;
 
@@ -11,8 +15,9 @@ use hwmrl_agents::Agent;
 use rand::Rng;
 
 use crate::config::TrainerConfig;
+use crate::distributed::{self, Collective};
 use crate::grad::clip_global_norm;
-use crate::rollout::Rollout;
+use crate::rollout::{HeadBatch, Rollout};
 
 /// Scalars of one update, averaged over the minibatches that ran.
 #[derive(Clone, Debug, Default)]
@@ -35,6 +40,7 @@ pub struct Schedules {
     pub clip_range: f64,
 }
 
+#[allow(clippy::too_many_arguments)]
 pub fn update<A: Agent>(
     mut model: A,
     optim: &mut ModuleOptimizer,
@@ -43,6 +49,7 @@ pub fn update<A: Agent>(
     sched: &Schedules,
     loss_weights: &BTreeMap<String, f64>,
     rng: &mut impl Rng,
+    ranks: &dyn Collective,
 ) -> Result<(A, UpdateStats), NonFinite> {
     let device = hwmrl_agents::tensor::device_of(&model);
     let heads = model.heads();
@@ -62,10 +69,21 @@ pub fn update<A: Agent>(
         } else {
             rollout.sample_minibatches(cfg.batch_size, rng)
         };
+        let head_batches: Vec<Vec<HeadBatch>> = minibatches
+            .iter()
+            .map(|mb| {
+                (0..heads.len())
+                    .map(|h| rollout.head_batch(mb, h))
+                    .collect()
+            })
+            .collect();
+        let norms = cfg
+            .normalize_advantage
+            .then(|| advantage_norms(&head_batches, ranks));
         for (m, mb) in minibatches.iter().enumerate() {
             let eval = model.evaluate(&rollout.train_batch(mb));
             let mut loss = Tensor::<1>::zeros([1], &device);
-            let mut approx_kls = Vec::new();
+            let mut approx_kls = vec![None; heads.len()];
 
             // A planner's heads (`trains_policy` false) have no policy or value to learn.
             let trained = if model.trains_policy() {
@@ -76,7 +94,7 @@ pub fn update<A: Agent>(
             for (h, (spec, out)) in heads.iter().zip(trained).enumerate() {
                 // Only the steps where the head acted enter its loss, so an agent may leave
                 // the others uncomputed (any finite value).
-                let all = rollout.head_batch(mb, h);
+                let all = &head_batches[m][h];
                 let rows: Vec<usize> = (0..all.acted.len()).filter(|&i| all.acted[i]).collect();
                 if rows.is_empty() {
                     continue;
@@ -86,7 +104,11 @@ pub fn update<A: Agent>(
                     false => x.select(0, int_tensor(&rows, &device)),
                 };
                 let hb = all.only(&rows);
-                let adv = float_tensor(advantages(&hb.advantage, cfg.normalize_advantage), &device);
+                let adv = match &norms {
+                    Some(norms) => normalized(&hb.advantage, norms[m][h]),
+                    None => hb.advantage.clone(),
+                };
+                let adv = float_tensor(adv, &device);
 
                 // Clipped surrogate objective.
                 let log_ratio = keep(out.log_prob) - float_tensor(hb.old_log_prob.clone(), &device);
@@ -113,7 +135,7 @@ pub fn update<A: Agent>(
                 add(&format!("train/{p}entropy_loss"), -scalar(&entropy));
                 add(&format!("train/{p}approx_kl"), kl);
                 add(&format!("train/{p}clip_fraction"), clipped);
-                approx_kls.push(kl);
+                approx_kls[h] = Some(kl);
 
                 // A head's terms are means over the steps where it acted; weighting them by
                 // the share of the minibatch those steps are makes every decision count the
@@ -156,12 +178,13 @@ pub fn update<A: Agent>(
 
             // SB3 stops before stepping on the minibatch that overshoots the KL target.
             if let Some(target) = cfg.target_kl {
-                if approx_kls.iter().any(|&kl| kl > 1.5 * target) {
+                if mean_over_ranks(&approx_kls, ranks).any(|kl| kl > 1.5 * target) {
                     break 'epochs;
                 }
             }
 
             let grads = GradientsParams::from_grads(loss.backward(), &model);
+            let grads = distributed::average_gradients(ranks, &model, grads);
             let (grads, norm) = clip_global_norm(&model, grads, cfg.max_grad_norm);
             if !norm.is_finite() {
                 return Err(NonFinite {
@@ -224,23 +247,59 @@ fn ratio_stats(log_ratio: &[f32], clip: f64) -> (f64, f64) {
     (kl / n, clipped / n)
 }
 
-/// The minibatch's advantages, normalised as SB3 does (torch's unbiased std).
-fn advantages(advantage: &[f32], normalize: bool) -> Vec<f32> {
-    if !normalize {
-        return advantage.to_vec();
-    }
-    let n = advantage.len() as f64;
-    let mean = advantage.iter().map(|&x| x as f64).sum::<f64>() / n;
-    let var = if advantage.len() > 1 {
-        advantage
-            .iter()
-            .map(|&x| (x as f64 - mean).powi(2))
-            .sum::<f64>()
-            / (n - 1.0)
-    } else {
-        0.0
-    };
-    let std = var.sqrt();
+/// Each head's value averaged over the ranks where it is present (where the head acted).
+fn mean_over_ranks(values: &[Option<f64>], ranks: &dyn Collective) -> impl Iterator<Item = f64> {
+    let mut sums: Vec<f64> = values
+        .iter()
+        .flat_map(|v| [v.unwrap_or(0.0), f64::from(u8::from(v.is_some()))])
+        .collect();
+    ranks.sum_f64(&mut sums);
+    let pairs: Vec<(f64, f64)> = sums.chunks_exact(2).map(|p| (p[0], p[1])).collect();
+    pairs.into_iter().filter(|p| p.1 > 0.0).map(|(s, n)| s / n)
+}
+
+/// SB3's advantage normalisation (torch's unbiased std over the steps where the head acted)
+/// of every minibatch and head of an epoch: their mean and std, each over the minibatches of
+/// every rank (two sums over ranks for the whole epoch).
+fn advantage_norms(head_batches: &[Vec<HeadBatch>], ranks: &dyn Collective) -> Vec<Vec<[f64; 2]>> {
+    let acted: Vec<Vec<f32>> = head_batches
+        .iter()
+        .flatten()
+        .map(|b| {
+            let pairs = b.advantage.iter().zip(&b.acted);
+            pairs.filter(|p| *p.1).map(|p| *p.0).collect()
+        })
+        .collect();
+    let mut sums: Vec<f64> = acted
+        .iter()
+        .flat_map(|a| [a.len() as f64, a.iter().map(|&x| x as f64).sum::<f64>()])
+        .collect();
+    ranks.sum_f64(&mut sums);
+    let means: Vec<f64> = sums.chunks_exact(2).map(|p| p[1] / p[0]).collect();
+    let mut squares: Vec<f64> = acted
+        .iter()
+        .zip(&means)
+        .map(|(a, &mean)| a.iter().map(|&x| (x as f64 - mean).powi(2)).sum::<f64>())
+        .collect();
+    ranks.sum_f64(&mut squares);
+    let norms: Vec<[f64; 2]> = sums
+        .chunks_exact(2)
+        .zip(means.iter().zip(&squares))
+        .map(|(p, (&mean, &squares))| {
+            let var = if p[0] > 1.0 {
+                squares / (p[0] - 1.0)
+            } else {
+                0.0
+            };
+            [mean, var.sqrt()]
+        })
+        .collect();
+    let heads = head_batches.first().map_or(1, Vec::len).max(1);
+    norms.chunks(heads).map(<[_]>::to_vec).collect()
+}
+
+/// Advantages normalised by `[mean, std]`.
+fn normalized(advantage: &[f32], [mean, std]: [f64; 2]) -> Vec<f32> {
     advantage
         .iter()
         .map(|&x| ((x as f64 - mean) / (std + 1e-8)) as f32)

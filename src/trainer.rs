@@ -1,5 +1,9 @@
 //! The training loop: collect a rollout from the vectorised env with the current policy, compute
 //! advantages, run the PPO update, log, advance the curriculum, checkpoint.
+//!
+//! [`train_with`] runs it as one rank of several ([`crate::distributed`]): every rank steps its
+//! own envs, the update averages gradients over ranks, and rank 0 alone writes the run
+//! directory. [`train`] is one process.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::path::{Path, PathBuf};
@@ -11,7 +15,6 @@ use burn::optim::ModuleOptimizer;
 use burn::prelude::*;
 use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
 use hwmrl_envs::{Actions, EpisodeRecord, VecEnv, VecEnvSnapshot};
-use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -19,6 +22,7 @@ use crate::checkpoint::{self, CheckpointError};
 use crate::collapse::{Change, CollapseDetector, RolloutShape};
 use crate::config::Experiment;
 use crate::curriculum::{stage_env, CurriculumState};
+use crate::distributed::{self, Collective, DistError, Local};
 use crate::env_factory::{make_vec_env, EnvBuildError};
 use crate::logging::{LogError, Logger};
 use crate::ppo::{self, Schedules};
@@ -55,6 +59,8 @@ pub enum TrainError {
     },
     #[error("resume: {0}")]
     Resume(String),
+    #[error(transparent)]
+    Distributed(#[from] DistError),
 }
 
 impl TrainError {
@@ -96,6 +102,40 @@ struct TrainerState {
     env: Option<VecEnvSnapshot>,
     memory: serde_json::Value,
     episode_start: Vec<bool>,
+    /// The own state of ranks 1, 2, … of a data-parallel run (rank 0's is the fields above);
+    /// empty for one process.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    ranks: Vec<RankState>,
+}
+
+/// What differs between the ranks of a data-parallel run.
+#[derive(Serialize, Deserialize)]
+struct RankState {
+    rng: ChaCha8Rng,
+    episodes: VecDeque<EpisodeRecordState>,
+    env: Option<VecEnvSnapshot>,
+    memory: serde_json::Value,
+    episode_start: Vec<bool>,
+}
+
+impl TrainerState {
+    fn rank_state(&self) -> RankState {
+        RankState {
+            rng: self.rng.clone(),
+            episodes: self.episodes.clone(),
+            env: self.env.clone(),
+            memory: self.memory.clone(),
+            episode_start: self.episode_start.clone(),
+        }
+    }
+
+    fn set_rank_state(&mut self, r: RankState) {
+        self.rng = r.rng;
+        self.episodes = r.episodes;
+        self.env = r.env;
+        self.memory = r.memory;
+        self.episode_start = r.episode_start;
+    }
 }
 
 #[derive(Clone, Serialize, Deserialize)]
@@ -126,7 +166,22 @@ impl From<&EpisodeRecord> for EpisodeRecordState {
 
 /// Train the experiment's agent on its env.
 pub fn train(exp: &Experiment, opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
-    prepare_run_dir(&opts.run_dir, exp.trainer.keep_checkpoints)?;
+    train_with(exp, opts, &Local)
+}
+
+/// Train as one of `ranks`' processes: `env.num_envs` envs on each rank, `trainer.total_steps`
+/// env steps over all of them; rank 0 writes the run directory and reports progress.
+pub fn train_with(
+    exp: &Experiment,
+    opts: &TrainOptions,
+    ranks: &dyn Collective,
+) -> Result<TrainSummary, TrainError> {
+    let mut opts = opts.clone();
+    if ranks.rank() == 0 {
+        prepare_run_dir(&opts.run_dir, exp.trainer.keep_checkpoints)?;
+    } else {
+        opts.progress = ProgressReporter::Silent;
+    }
     let stage = if opts.resume {
         resume_stage(&opts.run_dir)?
     } else {
@@ -139,8 +194,13 @@ pub fn train(exp: &Experiment, opts: &TrainOptions) -> Result<TrainSummary, Trai
         info: venv.info_space().clone(),
     };
     let device = Device::flex().autodiff();
-    exp.agent
-        .build(&spaces, &device, Some(exp.seed), Job { exp, opts, venv })?
+    let job = Job {
+        exp,
+        opts: &opts,
+        venv,
+        ranks,
+    };
+    exp.agent.build(&spaces, &device, Some(exp.seed), job)?
 }
 
 fn resume_stage(run_dir: &Path) -> Result<usize, TrainError> {
@@ -167,12 +227,13 @@ struct Job<'a> {
     exp: &'a Experiment,
     opts: &'a TrainOptions,
     venv: VecEnv,
+    ranks: &'a dyn Collective,
 }
 
 impl WithAgent for Job<'_> {
     type Output = Result<TrainSummary, TrainError>;
     fn run<A: Agent>(self, agent: A) -> Self::Output {
-        Trainer::new(self.exp, self.opts, self.venv, agent)?.run()
+        Trainer::new(self.exp, self.opts, self.venv, agent, self.ranks)?.run()
     }
 }
 
@@ -184,12 +245,14 @@ struct Trainer<'a, A: Agent> {
     optim: ModuleOptimizer,
     memory: A::Memory,
     state: TrainerState,
-    logger: Logger,
+    /// Rank 0's (the others write nothing).
+    logger: Option<Logger>,
     last_checkpoint: Option<PathBuf>,
     /// A curriculum stage reached during the last rollout, applied before the next.
     pending_stage: Option<usize>,
     /// Not checkpointed: a resumed run that is still collapsed says so again.
     collapse: CollapseDetector,
+    ranks: &'a dyn Collective,
 }
 
 impl<'a, A: Agent> Trainer<'a, A> {
@@ -198,6 +261,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
         opts: &'a TrainOptions,
         mut venv: VecEnv,
         model: A,
+        ranks: &'a dyn Collective,
     ) -> Result<Self, TrainError> {
         let mut optim = crate::adam::Adam::new(exp.trainer.adam_eps as f32).init();
         let mut memory = model.new_memory(venv.num_envs());
@@ -207,31 +271,55 @@ impl<'a, A: Agent> Trainer<'a, A> {
             let model = checkpoint::load_model(&ckpt, model)?;
             optim = checkpoint::load_optim(&ckpt, optim)?;
             let mut state: TrainerState = checkpoint::load_state(&ckpt)?;
+            let written_by = state.ranks.len() + 1;
+            if written_by != ranks.size() {
+                return Err(TrainError::Resume(format!(
+                    "{}: written by {written_by} rank(s), resumed with {}; resume with the same number of ranks (`mpirun -np {written_by}`{})",
+                    ckpt.display(),
+                    ranks.size(),
+                    if written_by == 1 { ", or without mpirun" } else { "" },
+                )));
+            }
+            if ranks.rank() > 0 {
+                let own = state.ranks.swap_remove(ranks.rank() - 1);
+                state.set_rank_state(own);
+            }
+            state.ranks.clear();
             match &state.env {
                 Some(snap) => venv.restore(snap)?,
                 // Envs without snapshots start fresh episodes.
                 None => {
-                    venv.reset(rand::RngCore::next_u64(&mut state.rng))?;
+                    let seed = rand::RngCore::next_u64(&mut state.rng);
+                    distributed::reset_envs(ranks, &mut venv, seed)?;
                     state.episode_start = vec![true; n];
                 }
             }
             memory.restore(&state.memory).map_err(TrainError::Resume)?;
             (model, state, Some(ckpt))
         } else {
-            venv.reset(exp.seed)?;
+            distributed::reset_envs(ranks, &mut venv, exp.seed)?;
             let state = TrainerState {
                 update: 0,
                 env_steps: 0,
-                rng: ChaCha8Rng::seed_from_u64(hwmrl_envs::splitmix64(exp.seed ^ 0x5eed)),
+                rng: distributed::rank_rng(hwmrl_envs::splitmix64(exp.seed ^ 0x5eed), ranks.rank()),
                 curriculum: CurriculumState::default(),
                 episodes: VecDeque::new(),
                 env: None,
                 memory: serde_json::Value::Null,
                 episode_start: vec![true; n],
+                ranks: Vec::new(),
             };
             (model, state, None)
         };
-        let logger = Logger::open(&opts.run_dir, exp.logging.tensorboard, state.update)?;
+        let model = distributed::broadcast_module(ranks, model)?;
+        let logger = match ranks.rank() {
+            0 => Some(Logger::open(
+                &opts.run_dir,
+                exp.logging.tensorboard,
+                state.update,
+            )?),
+            _ => None,
+        };
         Ok(Self {
             exp,
             opts,
@@ -244,11 +332,17 @@ impl<'a, A: Agent> Trainer<'a, A> {
             last_checkpoint,
             pending_stage: None,
             collapse: CollapseDetector::default(),
+            ranks,
         })
     }
 
+    /// Env steps of one step of every rank's envs.
+    fn steps_per_step(&self) -> u64 {
+        (self.venv.num_envs() * self.ranks.size()) as u64
+    }
+
     fn total_updates(&self) -> usize {
-        let per_update = (self.exp.trainer.n_steps * self.venv.num_envs()) as u64;
+        let per_update = self.exp.trainer.n_steps as u64 * self.steps_per_step();
         self.exp.trainer.total_steps.div_ceil(per_update) as usize
     }
 
@@ -289,6 +383,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
                 &sched,
                 &self.exp.loss_weights,
                 &mut self.state.rng,
+                self.ranks,
             )
             .map_err(|source| TrainError::NonFinite {
                 update: self.state.update + 1,
@@ -302,6 +397,18 @@ impl<'a, A: Agent> Trainer<'a, A> {
             })?;
             self.model = model;
             self.state.update += 1;
+            let curriculum = &self.state.curriculum;
+            distributed::check_in_step(
+                self.ranks,
+                &self.model,
+                self.state.update,
+                &[
+                    self.state.update as u64,
+                    self.state.env_steps,
+                    curriculum.stage as u64,
+                    curriculum.stage_steps,
+                ],
+            )?;
             let update_s = update_start.elapsed().as_secs_f64();
             let mut val_scalars = self.validate_if_due(rollout_steps_before)?;
 
@@ -323,16 +430,18 @@ impl<'a, A: Agent> Trainer<'a, A> {
                 "curriculum/stage".into(),
                 self.state.curriculum.stage as f64,
             );
-            if self.state.update.is_multiple_of(self.exp.logging.log_every)
-                || self.state.update == last
-                || validated
-            {
-                self.logger
-                    .log(self.state.env_steps, self.state.update, &scalars)?;
+            scalars = distributed::mean_scalars(self.ranks, scalars)?;
+            if let Some(logger) = self.logger.as_mut().filter(|_| {
+                self.state.update.is_multiple_of(self.exp.logging.log_every)
+                    || self.state.update == last
+                    || validated
+            }) {
+                logger.log(self.state.env_steps, self.state.update, &scalars)?;
             }
             progress.update(self.state.env_steps, &scalars);
 
-            interrupted = self.opts.stop.load(Ordering::SeqCst);
+            // All ranks stop after the same update.
+            interrupted = distributed::any(self.ranks, self.opts.stop.load(Ordering::SeqCst));
             if self.state.update.is_multiple_of(cfg.checkpoint_every)
                 || self.state.update == last
                 || interrupted
@@ -367,6 +476,8 @@ impl<'a, A: Agent> Trainer<'a, A> {
         let mut scalars = BTreeMap::new();
         let mut action_counts = Vec::new();
         let mut env_time = std::time::Duration::ZERO;
+        let steps_before = self.state.env_steps;
+        let mut finished = Vec::with_capacity(cfg.n_steps);
         for _ in 0..cfg.n_steps {
             let starts = std::mem::take(&mut self.state.episode_start);
             let act = policy.act(
@@ -406,11 +517,10 @@ impl<'a, A: Agent> Trainer<'a, A> {
             self.state.episode_start = (0..n)
                 .map(|i| self.venv.terminated()[i] || self.venv.truncated()[i])
                 .collect();
-            self.state.env_steps += n as u64;
-            let finished: Vec<EpisodeRecordState> =
-                self.venv.finished().iter().map(Into::into).collect();
-            self.observe_episodes(&finished, n as u64, &mut scalars);
+            self.state.env_steps += self.steps_per_step();
+            finished.push(self.venv.finished().iter().map(Into::into).collect());
         }
+        self.observe_episodes(finished, steps_before, &mut scalars)?;
         let all: Vec<usize> = (0..n).collect();
         let last_values = policy.values(self.venv.obs(), &all, &self.memory);
         rollout.labels = policy.build_labels(&rollout.view());
@@ -430,9 +540,10 @@ impl<'a, A: Agent> Trainer<'a, A> {
 
     /// Validate the updated policy when `validation.every_steps` passed during the last
     /// rollout ([`crate::validation`]), with the current curriculum stage.
+    /// Rank 0 alone validates (the ranks hold the same policy).
     fn validate_if_due(&self, before: u64) -> Result<BTreeMap<String, f64>, TrainError> {
         let cfg = &self.exp.validation;
-        if !crate::validation::due(cfg, before, self.state.env_steps) {
+        if self.ranks.rank() > 0 || !crate::validation::due(cfg, before, self.state.env_steps) {
             return Ok(BTreeMap::new());
         }
         crate::validation::validate(
@@ -474,36 +585,53 @@ impl<'a, A: Agent> Trainer<'a, A> {
         }
     }
 
+    /// After a rollout, the episodes that finished at each of its steps (from `start` env
+    /// steps on): this rank's enter the statistics, every rank's the curriculum, step by step
+    /// as they finished, so that all ranks advance together. (Nothing reads either during the
+    /// rollout: a stage takes effect at the next one.)
     fn observe_episodes(
         &mut self,
-        finished: &[EpisodeRecordState],
-        steps: u64,
+        finished: Vec<Vec<EpisodeRecordState>>,
+        start: u64,
         scalars: &mut BTreeMap<String, f64>,
-    ) {
+    ) -> Result<(), TrainError> {
         let window = self.exp.trainer.stats_window;
-        for ep in finished {
+        for ep in finished.iter().flatten() {
             self.state.episodes.push_back(ep.clone());
             if self.state.episodes.len() > window {
                 self.state.episodes.pop_front();
             }
         }
-        let results: Vec<(f64, f64)> = finished
+        let mut results: Vec<Vec<(f64, f64)>> = finished
             .iter()
-            .map(|e| (e.ret, e.metric("success").unwrap_or(0.0)))
+            .map(|step| {
+                step.iter()
+                    .map(|e| (e.ret, e.metric("success").unwrap_or(0.0)))
+                    .collect()
+            })
             .collect();
-        if let Some(stage) = self
-            .state
-            .curriculum
-            .observe(&self.exp.curriculum, steps, &results)
-        {
+        // Without stages there is nothing to advance (and no need to wait for the others).
+        if !self.exp.curriculum.stages.is_empty() {
+            results = distributed::gather_steps(self.ranks, results)?;
+        }
+        let steps = self.steps_per_step();
+        for (t, results) in results.iter().enumerate() {
+            let Some(stage) = self
+                .state
+                .curriculum
+                .observe(&self.exp.curriculum, steps, results)
+            else {
+                continue;
+            };
             let name = &self.exp.curriculum.stages[stage].name;
             self.opts.progress.message(&format!(
                 "curriculum: stage {stage} ({name}) at {} env steps",
-                self.state.env_steps
+                start + (t as u64 + 1) * steps
             ));
             scalars.insert("curriculum/stage_change".into(), stage as f64);
             self.pending_stage = Some(stage);
         }
+        Ok(())
     }
 
     /// Between rollouts, rebuild the envs with a new stage's settings (fresh episodes).
@@ -513,8 +641,8 @@ impl<'a, A: Agent> Trainer<'a, A> {
         };
         let env_cfg = stage_env(&self.exp.env, &self.exp.curriculum, stage)?;
         self.venv = make_vec_env(&env_cfg)?;
-        self.venv
-            .reset(hwmrl_envs::splitmix64(self.exp.seed ^ stage as u64))?;
+        let seed = hwmrl_envs::splitmix64(self.exp.seed ^ stage as u64);
+        distributed::reset_envs(self.ranks, &mut self.venv, seed)?;
         self.state.episode_start = vec![true; self.venv.num_envs()];
         Ok(())
     }
@@ -547,12 +675,37 @@ impl<'a, A: Agent> Trainer<'a, A> {
         out
     }
 
+    /// Rank 0 writes the checkpoint, with the other ranks' own states.
     fn checkpoint(&mut self) -> Result<(), TrainError> {
         self.state.env = self.venv.snapshot();
         self.state.memory = self.memory.snapshot();
-        // Synced first, so that after a power loss the log still reaches this checkpoint.
-        self.logger.sync()?;
         let name = format!("update-{:06}", self.state.update);
+        if self.ranks.size() > 1 {
+            let mine = serde_json::to_vec(&self.state.rank_state())
+                .map_err(|e| TrainError::Io(format!("rank {}: {e}", self.ranks.rank())))?;
+            let all = self.ranks.all_gather(&mine);
+            if self.ranks.rank() > 0 {
+                self.state.env = None;
+                self.last_checkpoint =
+                    Some(checkpoint::checkpoints_dir(&self.opts.run_dir).join(name));
+                return Ok(());
+            }
+            self.state.ranks = all[1..]
+                .iter()
+                .enumerate()
+                .map(|(r, bytes)| {
+                    serde_json::from_slice(bytes).map_err(|_| DistError::Malformed {
+                        rank: 0,
+                        from: r + 1,
+                    })
+                })
+                .collect::<Result<_, _>>()?;
+        }
+        let Some(logger) = self.logger.as_mut() else {
+            return Ok(());
+        };
+        // Synced first, so that after a power loss the log still reaches this checkpoint.
+        logger.sync()?;
         let path = checkpoint::save(
             &self.opts.run_dir,
             &name,
@@ -562,6 +715,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             self.exp.trainer.keep_checkpoints,
         )?;
         self.state.env = None;
+        self.state.ranks.clear();
         self.last_checkpoint = Some(path);
         Ok(())
     }
