@@ -391,3 +391,28 @@ fn resnet_backbone_builds_and_acts() {
     let act = a.act(&obs, &[true], &mut a.new_memory(1), ActMode::Greedy);
     assert_eq!(act.heads[0].action.len(), 1);
 }
+
+#[test]
+fn goal_bias_raises_only_the_goal_nodes_score() {
+    let device = Device::flex();
+    let scores = |goal_bias: f32| {
+        let (a, spaces) = agent(
+            &HwmConfig {
+                goal_bias,
+                ..small()
+            },
+            &device,
+        );
+        let mut memory = a.new_memory(2);
+        memory.set_tracing(true);
+        let (obs, _) = synthetic::step(&spaces, 2, 0);
+        a.act(&obs, &[true; 2], &mut memory, ActMode::Greedy);
+        memory.last_trace()[0].score.clone()
+    };
+    let (plain, biased) = (scores(0.0), scores(3.0));
+    assert!(
+        (biased[0] - plain[0] - 3.0).abs() < 1e-4,
+        "{plain:?} vs {biased:?}"
+    );
+    assert_eq!(plain[1..], biased[1..]);
+}

@@ -46,6 +46,13 @@ pub struct HwmConfig {
     /// place is below `blocked_below`, while another candidate remains. Without it a reached or
     /// blocked sub-goal triggers a new decision that may pick it again, and the robot stays.
     pub prune_candidates: bool,
+    /// Added to the goal node's score S before the high level's softmax (not in the paper,
+    /// which leaves the initial high-level policy open). Scores start near zero, so the
+    /// untrained high level picks the goal with probability e^b / (e^b + n − 1) among n
+    /// candidates (b = 3: 0.48 of 23, 0.83 of 5) instead of 1/n; early sub-goals then point at
+    /// the goal, as the `no_global` ablation's always do, and the high level learns where a
+    /// detour pays. 0 leaves the scores as eq. 7 gives them.
+    pub goal_bias: f32,
     /// Eq. 8 ([`super::safety`]): its error signal, initial α, β and their ranges; for `errors`
     /// the rates η_α, η_β; for `surprise` the step η and the rate ρ of the error baseline ē.
     pub adapt: Adapt,
@@ -85,6 +92,7 @@ impl Default for HwmConfig {
             high_period: 10,
             blocked_below: 0.2,
             prune_candidates: false,
+            goal_bias: 0.0,
             adapt: Adapt::Surprise,
             alpha0: 1.0,
             beta0: 1.0,
@@ -137,6 +145,7 @@ impl HwmConfig {
         positive("local_range", self.local_range.into())?;
         within("high_period", self.high_period, 1, 10_000)?;
         unit("blocked_below", self.blocked_below.into())?;
+        in_range("goal_bias", self.goal_bias.into(), -20.0, 20.0)?;
         for (name, range, start) in [
             ("alpha", self.alpha_range, self.alpha0),
             ("beta", self.beta_range, self.beta0),

@@ -415,6 +415,7 @@ impl HwmAgent {
             }
             _ => q_h.clone(),
         };
+        let score = score + self.goal_bias(rows.len(), &device);
         let logits = score + (g.candidates.neg() + 1.0) * MASKED;
         let value = high.value(state, h, g.node_mask);
         Some(HighOut {
@@ -462,6 +463,16 @@ impl HwmAgent {
             entropy: spread(Some(entropy)),
             value: spread(Some(out.value)),
         }
+    }
+
+    /// `[rows, N]`: the config's `goal_bias` at the goal node, zero elsewhere.
+    fn goal_bias(&self, rows: usize, device: &Device) -> Tensor<2> {
+        let n = self.cfg.max_nodes;
+        let mut bias = vec![0.0; rows * n];
+        for row in bias.chunks_mut(n) {
+            row[GOAL_NODE] = self.cfg.goal_bias;
+        }
+        tensor2(bias, rows, n, device)
     }
 
     pub(super) fn graph_batch(

@@ -1,0 +1,26 @@
+# Tuning hwm on the validation split (issue 15's "make it win"): each method is a variant of
+# configs/hwm_nav.yaml under configs/dev/. Choices are made here; the test split is for
+# table1 and table2 once a variant is chosen.
+#
+#   hwmrl experiment run configs/experiments/hwm_dev.yaml [--only 'goal_bias/*'] [--jobs 2]
+#   hwmrl experiment report configs/experiments/hwm_dev.yaml   # docs/results/hwm_dev.md
+#
+methods:
+  - name: high_ent0
+    config: configs/dev/hwm_high_ent0.yaml
+  - name: goal_bias
+    config: configs/dev/hwm_goal_bias.yaml
+reference: high_ent0
+seeds: [0]
+# The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).
+set: {validation.every_steps: 150000, validation.episodes: 100}
+families:
+  apartment: {}
+eval:
+  split: validation
+  scenarios: [static, mild, dense]
+  episodes: 200
+  policy: greedy
+  seed: 1000
+  headline: dense
+  sweep: {counts: []}
