@@ -17,7 +17,7 @@ set: {validation.every_steps: 150000, validation.episodes: 100}
 families:
   apartment: {}
 eval:
-  split: validation
+  split: val
   scenarios: [static, mild, dense]
   episodes: 200
   policy: greedy
