@@ -8,7 +8,6 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use burn::prelude::*;
 use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
 use hwmrl_envs::VecEnv;
 use rand::SeedableRng;
@@ -116,7 +115,7 @@ fn evaluate_from(
         action: venv.action_space().clone(),
         info: venv.info_space().clone(),
     };
-    let device = Device::flex();
+    let device = exp.device.open()?;
     // Without a checkpoint the parameters are drawn from the seed, as training would start.
     let seed = ckpt.is_none().then_some(exp.seed);
     let results = exp

@@ -11,6 +11,7 @@ pub mod collapse;
 pub mod compare;
 pub mod config;
 pub mod curriculum;
+pub mod device;
 pub mod distributed;
 pub mod env_factory;
 pub mod eval;

@@ -55,6 +55,9 @@ enum Command {
         /// is per rank there).
         #[arg(long, value_name = "N")]
         envs_per_rank: Option<usize>,
+        /// Where the networks run: flex (default) or wgpu (the same as `--set device=NAME`).
+        #[arg(long, value_name = "NAME")]
+        device: Option<String>,
     },
     /// Print the fully resolved config.
     Config {
@@ -134,6 +137,9 @@ enum Command {
         /// Sample actions from the policy instead of taking the most probable ones.
         #[arg(long)]
         sample: bool,
+        /// Where the networks run: flex or wgpu (default: the run's `device`).
+        #[arg(long, value_name = "NAME")]
+        device: Option<String>,
     },
     /// Compare two groups of evaluations over seeds (one `eval --json` output per seed): per
     /// metric, each group's mean and 95% confidence half-width, and Welch's t-test.
@@ -259,9 +265,13 @@ fn run(cli: Cli) -> Result<(), Failure> {
             resume,
             updates,
             envs_per_rank,
+            device,
         } => {
             if let Some(n) = envs_per_rank {
                 sets.push(format!("env.num_envs={n}"));
+            }
+            if let Some(d) = device {
+                sets.push(format!("device={d}"));
             }
             // One rank's failure must stop the others, which may be waiting for it in a
             // collective operation (a rank that returned would wait for them in MPI's finalise).
@@ -341,9 +351,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             sets,
             trace,
             sample,
+            device,
         } => {
             let source = Source::new(run_dir, config);
-            let loaded = run_config(source.config(), split, scenario, sets)?;
+            let loaded = run_config(source.config(), split, scenario, device, sets)?;
             if episodes == 0 {
                 return Err(fail(2, "--episodes: must be >= 1"));
             }
@@ -404,7 +415,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             sets,
         } => {
             let source = Source::new(run_dir, config);
-            let loaded = run_config(source.config(), split, scenario, sets)?;
+            let loaded = run_config(source.config(), split, scenario, None, sets)?;
             let exp = &loaded.config;
             let Some(nav) = exp.env.nav() else {
                 return Err(fail(
@@ -604,17 +615,20 @@ fn stop_on_ctrl_c() -> Result<Arc<AtomicBool>, Failure> {
     Ok(stop)
 }
 
-/// A run's stored config with evaluation overrides: `--split` and `--scenario` are shorthands
-/// for `--set env.nav.split=…` and `--set env.nav.obstacles.preset=…`.
+/// A run's stored config with evaluation overrides: `--split`, `--scenario` and `--device` are
+/// shorthands for `--set env.nav.split=…`, `--set env.nav.obstacles.preset=…` and
+/// `--set device=…`.
 fn run_config(
     config: PathBuf,
     split: Option<String>,
     scenario: Option<String>,
+    device: Option<String>,
     mut sets: Vec<String>,
 ) -> Result<Loaded<Experiment>, Failure> {
     for (key, value) in [
         ("env.nav.split", split),
         ("env.nav.obstacles.preset", scenario),
+        ("device", device),
     ] {
         if let Some(v) = value {
             sets.push(format!("{key}={v}"));

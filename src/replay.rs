@@ -10,7 +10,6 @@
 
 use std::path::{Path, PathBuf};
 
-use burn::prelude::*;
 use hwmrl_agents::hwm::graph::NodeKind;
 use hwmrl_agents::hwm::trace::{write_jsonl, TraceStep};
 use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
@@ -71,7 +70,7 @@ fn replay_from(
     std::fs::create_dir_all(out).map_err(|e| TrainError::io(out, e))?;
     exp.agent.build(
         &spaces,
-        &Device::flex(),
+        &exp.device.open()?,
         ckpt.is_none().then_some(exp.seed),
         Episode {
             env,

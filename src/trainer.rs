@@ -12,7 +12,6 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use burn::optim::ModuleOptimizer;
-use burn::prelude::*;
 use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
 use hwmrl_envs::{Actions, EpisodeRecord, VecEnv, VecEnvSnapshot};
 use rand_chacha::ChaCha8Rng;
@@ -61,6 +60,8 @@ pub enum TrainError {
     Resume(String),
     #[error(transparent)]
     Distributed(#[from] DistError),
+    #[error(transparent)]
+    Device(#[from] crate::device::DeviceError),
 }
 
 impl TrainError {
@@ -193,7 +194,7 @@ pub fn train_with(
         action: venv.action_space().clone(),
         info: venv.info_space().clone(),
     };
-    let device = Device::flex().autodiff();
+    let device = exp.device.open()?.autodiff();
     let job = Job {
         exp,
         opts: &opts,

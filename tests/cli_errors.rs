@@ -390,6 +390,12 @@ const CASES: &[Case] = &[
         expect: "--set env.num_envs=-3: env.num_envs: invalid value",
     },
     Case {
+        name: "an unknown device",
+        files: &[("exp.yaml", "seed: 0\ndevice: cuda\n")],
+        args: &[],
+        expect: "exp.yaml:2: device: unknown variant `cuda`, expected `flex` or `wgpu`",
+    },
+    Case {
         name: "config file missing",
         files: &[],
         args: &[],
@@ -563,4 +569,30 @@ fn the_shipped_configs_are_valid() {
             String::from_utf8_lossy(&out.stderr)
         );
     }
+}
+
+#[cfg(not(feature = "wgpu"))]
+#[test]
+fn the_wgpu_device_needs_its_feature() {
+    let tmp = common::tempdir();
+    let config = tmp.path().join("exp.yaml");
+    std::fs::write(&config, GOOD).unwrap();
+    let run_dir = tmp.path().join("run");
+    let args = [
+        "train",
+        "--config",
+        config.to_str().unwrap(),
+        "--device",
+        "wgpu",
+    ];
+    let mut args: Vec<String> = args.iter().map(|a| a.to_string()).collect();
+    args.extend(["--run-dir".into(), run_dir.display().to_string()]);
+    let out = hwmrl(&args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--set device=wgpu: device: this hwmrl was built without `wgpu`"),
+        "{stderr}"
+    );
+    assert!(!run_dir.exists());
 }

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use hwmrl_envs::check::{at_least_one, check, non_negative, positive, tagged, unit, within};
 
 use super::loader::{Invalid, Validate};
+use crate::device::DeviceName;
 
 /// A whole experiment.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -29,6 +30,14 @@ pub struct Experiment {
     pub logging: LoggingConfig,
     /// Greedy episodes on the validation split during training (off by default).
     pub validation: ValidationConfig,
+    /// Where the networks run: `flex` (burn's CPU backend) or `wgpu` ([`crate::device`]).
+    /// Not written when `flex`, so stored configs from before the key read the same.
+    #[serde(skip_serializing_if = "is_flex")]
+    pub device: DeviceName,
+}
+
+fn is_flex(d: &DeviceName) -> bool {
+    *d == DeviceName::Flex
 }
 
 /// `loss_weights` without its null entries: an agent without one of the losses of the config it
@@ -467,6 +476,9 @@ impl Validate for Experiment {
             "must be >= 1, got 0".into()
         })?;
         self.check_loss_weights()?;
+        check(self.device.built(), "device", || {
+            "this hwmrl was built without `wgpu` (cargo build --release --features wgpu)".into()
+        })?;
         self.validation
             .check(&self.env)
             .map_err(|e| e.under("validation"))?;
