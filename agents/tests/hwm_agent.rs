@@ -314,7 +314,8 @@ fn trace_and_diagnostics_round_trip() {
                 "beta",
                 "risk_pred",
                 "feasibility_pred",
-                "subgoal_switch"
+                "subgoal_switch",
+                "subgoal_is_goal"
             ]
         );
         let high = &act.heads[0];

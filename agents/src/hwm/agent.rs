@@ -251,11 +251,10 @@ impl HwmAgent {
             &beta,
             local.as_ref(),
         );
-        let switch: Vec<f32> = high
-            .subgoals
-            .iter()
-            .map(|s| f32::from(u8::from(s.switched)))
-            .collect();
+        let share = |f: fn(&Subgoal) -> bool| -> Vec<f32> {
+            high.subgoals.iter().map(|s| f32::from(u8::from(f(s)))).collect()
+        };
+        let (switch, at_goal) = (share(|s| s.switched), share(|s| s.node == GOAL_NODE));
         let mut heads: Vec<HeadAct> = high.head.into_iter().collect();
         let action = low.action.clone();
         heads.push(low);
@@ -269,6 +268,8 @@ impl HwmAgent {
                 ("risk_pred".into(), risk_pred),
                 ("feasibility_pred".into(), feas_pred),
                 ("subgoal_switch".into(), switch),
+                // The share of steps the low level steers for the goal itself.
+                ("subgoal_is_goal".into(), at_goal),
             ],
         }
     }
