@@ -10,6 +10,8 @@ methods:
     config: configs/dev/hwm_high_ent0.yaml
   - name: goal_bias
     config: configs/dev/hwm_goal_bias.yaml
+  - name: prune
+    config: configs/dev/hwm_prune.yaml
 reference: high_ent0
 seeds: [0]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).
