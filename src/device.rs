@@ -75,3 +75,32 @@ fn wgpu() -> Result<Device, DeviceError> {
 fn wgpu() -> Result<Device, DeviceError> {
     Err(DeviceError::NotBuilt)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{to_yaml, Experiment};
+
+    #[test]
+    fn flex_is_the_default_and_is_not_written() {
+        let exp = Experiment::default();
+        assert_eq!(exp.device, DeviceName::Flex);
+        assert!(!to_yaml(&exp).contains("device"));
+        let wgpu = Experiment {
+            device: DeviceName::Wgpu,
+            ..Experiment::default()
+        };
+        assert!(to_yaml(&wgpu).contains("device: wgpu"));
+        assert!(DeviceName::Flex.open().is_ok());
+    }
+
+    #[cfg(not(feature = "wgpu"))]
+    #[test]
+    fn wgpu_without_its_feature_is_an_error() {
+        assert!(!DeviceName::Wgpu.built());
+        assert!(matches!(
+            DeviceName::Wgpu.open(),
+            Err(DeviceError::NotBuilt)
+        ));
+    }
+}

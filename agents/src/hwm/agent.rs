@@ -252,7 +252,10 @@ impl HwmAgent {
             local.as_ref(),
         );
         let share = |f: fn(&Subgoal) -> bool| -> Vec<f32> {
-            high.subgoals.iter().map(|s| f32::from(u8::from(f(s)))).collect()
+            high.subgoals
+                .iter()
+                .map(|s| f32::from(u8::from(f(s))))
+                .collect()
         };
         let (switch, at_goal) = (share(|s| s.switched), share(|s| s.node == GOAL_NODE));
         let mut heads: Vec<HeadAct> = high.head.into_iter().collect();
