@@ -6,23 +6,9 @@ mod common;
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::Command;
 
+use common::hwmrl_ok as hwmrl;
 use hwmrl_agents::hwm::trace::{read_jsonl, TraceStep};
-
-fn hwmrl(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_hwmrl"))
-        .args(args)
-        .current_dir(common::workspace())
-        .output()
-        .expect("run hwmrl");
-    assert!(
-        out.status.success(),
-        "hwmrl {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
 
 /// `configs/hwm_nav.yaml`, one update of 2 envs x 16 steps.
 fn train_tiny(config: &str, run_dir: &Path) {

@@ -12,8 +12,8 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output};
 
+use common::hwmrl_ok;
 use hwmrl::device::{DeviceError, DeviceName};
 
 /// Whether a wgpu adapter exists; panics without one where it is required.
@@ -28,17 +28,19 @@ fn wgpu_here() -> bool {
     }
 }
 
-fn hwmrl(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_hwmrl"))
-        .args(args)
-        .output()
-        .expect("run hwmrl");
-    assert!(
-        out.status.success(),
-        "hwmrl {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
+/// `hwmrl train --device wgpu` of `config` into `run_dir`, with `more` arguments.
+fn train_on_wgpu(config: &str, run_dir: &Path, more: &[&str]) {
+    let run = run_dir.to_str().unwrap();
+    let args = [
+        "train",
+        "--config",
+        config,
+        "--device",
+        "wgpu",
+        "--run-dir",
+        run,
+    ];
+    hwmrl_ok(&[&args[..], more].concat());
 }
 
 /// `metrics.jsonl`'s records that carry `key`.
@@ -60,8 +62,8 @@ fn mean_length(run_dir: &str, device: &str) -> f64 {
         "3",
         "--json",
     ];
-    let out = hwmrl(&[&args[..], &["--device", device]].concat());
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let out = hwmrl_ok(&[&args[..], &["--device", device]].concat());
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
     report["mean_length"]
         .as_f64()
         .unwrap_or_else(|| panic!("no mean_length in {report}"))
@@ -74,27 +76,21 @@ fn cartpole_trains_on_wgpu_and_its_checkpoint_evaluates_alike_on_flex() {
     }
     let tmp = common::tempdir();
     let run_dir = tmp.path().join("run");
-    let run = run_dir.to_str().unwrap();
     let sets = [
+        "--set",
         "trainer.total_steps=4096",
+        "--set",
         "trainer.n_steps=256",
-        "env.num_envs=4",
     ];
-    let mut args = vec![
-        "train",
-        "--config",
+    train_on_wgpu(
         "configs/cartpole_ppo.yaml",
-        "--device",
-        "wgpu",
-    ];
-    args.extend(["--run-dir", run]);
-    for s in &sets {
-        args.extend(["--set", s]);
-    }
-    hwmrl(&args);
+        &run_dir,
+        &[&sets[..], &["--set", "env.num_envs=4"]].concat(),
+    );
     let losses = logged(&run_dir, "train/loss");
     assert_eq!(losses.len(), 4, "one loss per update");
     assert!(losses.iter().all(|l| l.is_finite()), "{losses:?}");
+    let run = run_dir.to_str().unwrap();
     let (on_wgpu, on_flex) = (mean_length(run, "wgpu"), mean_length(run, "flex"));
     // Greedy episodes from the same parameters and env seeds: only float rounding differs.
     assert!(
@@ -110,22 +106,16 @@ fn one_hwm_update_runs_on_wgpu() {
     }
     let tmp = common::tempdir();
     let run_dir = tmp.path().join("run");
-    let mut args = vec![
-        "train",
-        "--config",
+    let sets = ["--set", "env.num_envs=2", "--set", "trainer.n_steps=16"];
+    train_on_wgpu(
         "configs/hwm_nav.yaml",
-        "--device",
-        "wgpu",
-    ];
-    args.extend(["--run-dir", run_dir.to_str().unwrap(), "--updates", "1"]);
-    for s in [
-        "env.num_envs=2",
-        "trainer.n_steps=16",
-        "trainer.batch_size=32",
-    ] {
-        args.extend(["--set", s]);
-    }
-    hwmrl(&args);
+        &run_dir,
+        &[
+            &sets[..],
+            &["--set", "trainer.batch_size=32", "--updates", "1"],
+        ]
+        .concat(),
+    );
     let losses = logged(&run_dir, "train/loss");
     assert!(losses.len() == 1 && losses[0].is_finite(), "{losses:?}");
 }

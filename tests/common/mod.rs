@@ -17,6 +17,21 @@ pub fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// `hwmrl ARGS` run in the workspace, which must succeed; its stdout.
+pub fn hwmrl_ok(args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hwmrl"))
+        .args(args)
+        .current_dir(workspace())
+        .output()
+        .expect("run hwmrl");
+    assert!(
+        out.status.success(),
+        "hwmrl {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
 /// Every shipped config that is a whole experiment: `configs/*.yaml`, the env presets in
 /// `configs/envs/`, the ablations, the baselines and the paper's setting (the other folders
 /// hold parts to include).

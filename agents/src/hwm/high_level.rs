@@ -415,7 +415,10 @@ impl HwmAgent {
             }
             _ => q_h.clone(),
         };
-        let score = score + self.goal_bias(rows.len(), &device);
+        let score = match self.cfg.goal_bias {
+            0.0 => score,
+            _ => score + self.goal_bias(rows.len(), &device),
+        };
         let logits = score + (g.candidates.neg() + 1.0) * MASKED;
         let value = high.value(state, h, g.node_mask);
         Some(HighOut {
