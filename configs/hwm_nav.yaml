@@ -21,3 +21,8 @@ agent:
   # last ~200 steps and no ppo_nav seed dips (docs/measurements-2026-12.md, collapse check).
   action_prior: [0.005, 0.345, 0.325, 0.325]
 loss_weights: {sem: 0.1, reach: 0.5, risk: 0.5, cons: 0.1, latent: 0.1}
+# No entropy bonus on the high level: at the shared ent_coef 0.03 its entropy over up to 23
+# candidates stayed at 1.0-1.9 nats, and its validation dense SR was 0.25 against 0.46 without
+# (configs/experiments/hwm_dev.yaml, docs/measurements-2026-12.md). Configs for agents without
+# a high level drop the key (`trainer: {head_ent_coef: null}`).
+trainer: {head_ent_coef: {high: 0.0}}

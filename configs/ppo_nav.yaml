@@ -6,3 +6,4 @@ agent:
   name: ppo_e2e
   encoder: {backbone: small_cnn, hidden: 128}
 loss_weights: null
+trainer: {head_ent_coef: null}  # hwm_nav.yaml's is for the high level

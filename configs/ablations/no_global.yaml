@@ -4,3 +4,4 @@
 include: ../hwm_nav.yaml
 agent: {global_model: false}
 loss_weights: {sem: null, cons: null}
+trainer: {head_ent_coef: null}  # hwm_nav.yaml's is for the high level

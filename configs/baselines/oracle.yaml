@@ -15,3 +15,4 @@ agent:
   margin: 0.1
   ped_range: 3.0
 loss_weights: null
+trainer: {head_ent_coef: null}  # hwm_nav.yaml's is for the high level

@@ -11,3 +11,4 @@ agent:
   map: {cell: 0.1, margin: 4.0, unknown_cost: 1.5, clearance: 0.05, soft_band: 0.15}
   head_hidden: 64
 loss_weights: null
+trainer: {head_ent_coef: null}  # hwm_nav.yaml's is for the high level

@@ -9,3 +9,4 @@ agent:
   name: single_wm
   encoder: {backbone: small_cnn, hidden: 128}
 loss_weights: {cons: null}
+trainer: {head_ent_coef: null}  # hwm_nav.yaml's is for the high level
