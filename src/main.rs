@@ -185,8 +185,9 @@ enum Command {
 
 #[derive(Subcommand)]
 enum ExperimentCommand {
-    /// Train and evaluate every cell without a result (a killed cell's run resumes), writing
-    /// one result folder per cell.
+    /// Train and evaluate every cell without a result, or with one of another config or
+    /// protocol than the file's today (a killed cell's run resumes), writing one result folder
+    /// per cell.
     Run {
         file: PathBuf,
         /// Only the cells whose `METHOD/FAMILY/seed-S` matches this glob, e.g. `hwm/*` or
@@ -202,6 +203,10 @@ enum ExperimentCommand {
         /// Where run directories (checkpoints) go.
         #[arg(long, default_value = "runs")]
         runs: PathBuf,
+        /// List the cells that would run and why (no result, or a result of another config
+        /// or protocol), and run none.
+        #[arg(long)]
+        dry_run: bool,
     },
     /// Write OUT/EXPERIMENT.md and its figures from the result folders alone.
     Report {
@@ -534,6 +539,7 @@ fn experiment(cmd: ExperimentCommand) -> Result<(), Failure> {
             jobs,
             results,
             runs,
+            dry_run,
         } => {
             let only = only
                 .map(|p| glob::Pattern::new(&p).map_err(|e| fail(2, format!("--only {p}: {e}"))))
@@ -550,9 +556,13 @@ fn experiment(cmd: ExperimentCommand) -> Result<(), Failure> {
                 results,
                 only,
                 jobs,
+                dry_run,
                 stop,
             };
             let summary = run::run(&spec, &cells, &opts);
+            if dry_run {
+                return Ok(());
+            }
             println!(
                 "{} cells finished, {} already had a result, {} interrupted, {} failed",
                 summary.finished.len(),

@@ -1,6 +1,7 @@
 //! `hwmrl experiment`: the shipped smoke experiment runs and reports end to end; a run killed
-//! mid-cell completes on the rerun without losing or duplicating a cell; the report of a
-//! committed fixture of result folders regenerates byte for byte.
+//! mid-cell completes on the rerun without losing or duplicating a cell; a cell whose method
+//! changed runs again; the report of a committed fixture of result folders regenerates byte
+//! for byte.
 
 mod common;
 
@@ -257,6 +258,53 @@ fn a_run_killed_mid_cell_completes_on_the_rerun_without_losing_or_duplicating_a_
     succeed(&mut report(&file, &tmp.path().join("results"), &docs));
     let text = std::fs::read_to_string(docs.join("kill.md")).unwrap();
     assert!(text.contains("| ppo (reference) | 2/2 |"), "{text}");
+}
+
+#[test]
+fn a_cell_whose_method_changed_runs_again_and_its_result_replaces_the_old_one() {
+    let tmp = common::tempdir();
+    let file = tmp.path().join("change.yaml");
+    let write = |steps| std::fs::write(&file, tiny_experiment(&["name: ppo"], "[0]", steps, 2));
+    let parent = tmp.path().join("results/change/ppo/apartment");
+    let env_steps = || {
+        let text = std::fs::read_to_string(parent.join("seed-0/cell.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()["env_steps"].clone()
+    };
+    let stdout = |out: Output| String::from_utf8_lossy(&out.stdout).into_owned();
+    write(64).unwrap();
+    succeed(&mut run(&file, tmp.path()));
+    assert_eq!(env_steps(), 64);
+    let again = stdout(succeed(&mut run(&file, tmp.path())));
+    assert!(
+        again.contains("0 cells finished, 1 already had a result"),
+        "{again}"
+    );
+
+    // Another budget is another config: a dry run says so and runs nothing.
+    write(96).unwrap();
+    let out = succeed(run(&file, tmp.path()).arg("--dry-run"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(
+            "ppo/apartment/seed-0: its result was trained with another config; running it again"
+        ),
+        "{stderr}"
+    );
+    assert!(stderr.contains("1 to run"), "{stderr}");
+    assert!(stdout(out).is_empty());
+    assert_eq!(env_steps(), 64);
+
+    let rerun = stdout(succeed(&mut run(&file, tmp.path())));
+    assert!(
+        rerun.contains("1 cells finished, 0 already had a result"),
+        "{rerun}"
+    );
+    assert_eq!(env_steps(), 96);
+    assert_eq!(
+        seed_folders(&parent),
+        ["seed-0"],
+        "nothing set aside is left"
+    );
 }
 
 #[test]

@@ -10,7 +10,8 @@
 //!
 //! A folder is written whole under a temporary name beside it (`.seed-S.tmp`) and renamed
 //! into place, so a cell killed at any point is either complete or absent; a temporary folder
-//! left by a kill is never read and is replaced by the next attempt.
+//! left by a kill is never read and is replaced by the next attempt. A result of another config
+//! or protocol ([`difference`]) is replaced the same way once its rerun finishes.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -21,6 +22,7 @@ use super::provenance::Commit;
 use super::report::preset_name;
 use super::spec::{EvalProtocol, Metric};
 use crate::checkpoint::write_synced;
+use crate::config::{load_str, to_yaml, Experiment};
 
 /// `cell.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -76,9 +78,27 @@ pub fn write_cell(parent: &Path, seed: u64, files: &Files) -> std::io::Result<Pa
     for dir in dirs_of(&tmp, files) {
         std::fs::File::open(dir)?.sync_all()?;
     }
-    std::fs::rename(&tmp, &dest)?;
+    replace_dir(
+        &tmp,
+        &dest,
+        &parent.join(format!(".{}.old", seed_folder(seed))),
+    )?;
     std::fs::File::open(parent)?.sync_all()?;
     Ok(dest)
+}
+
+/// Rename `from` to `to`; an existing `to` is first moved to `aside` and removed after, so at
+/// every moment `to` is the old folder, the new one, or (between the renames) absent.
+fn replace_dir(from: &Path, to: &Path, aside: &Path) -> std::io::Result<()> {
+    if !to.exists() {
+        return std::fs::rename(from, to);
+    }
+    if aside.exists() {
+        std::fs::remove_dir_all(aside)?;
+    }
+    std::fs::rename(to, aside)?;
+    std::fs::rename(from, to)?;
+    std::fs::remove_dir_all(aside)
 }
 
 /// The folders of `files` below `root`, deepest first, `root` last.
@@ -99,6 +119,25 @@ fn dirs_of(root: &Path, files: &Files) -> Vec<PathBuf> {
 /// Whether the cell has a complete result.
 pub fn is_done(parent: &Path, seed: u64) -> bool {
     parent.join(seed_folder(seed)).join("cell.json").is_file()
+}
+
+/// Whether `stored`, the text of a `config.yaml` a run or a result folder holds, is `config`.
+/// It is read as this build reads configs and written again, so a key added since, at its
+/// default, compares equal (and what is derived at run time, never written, is left out); a
+/// stored config this build cannot read is another config.
+pub fn same_config(stored: &str, config: &Experiment) -> bool {
+    load_str::<Experiment>("config.yaml", stored, Path::new(""), &[])
+        .is_ok_and(|loaded| to_yaml(&loaded.config) == to_yaml(config))
+}
+
+/// Why the result in `dir` is not one of `config` under the protocol `eval`, or `None` when it
+/// is.
+pub fn difference(dir: &Path, config: &Experiment, eval: &EvalProtocol) -> Option<String> {
+    let stored = std::fs::read_to_string(dir.join("config.yaml")).unwrap_or_default();
+    if !same_config(&stored, config) {
+        return Some("was trained with another config".into());
+    }
+    protocol_difference(dir, eval)
 }
 
 /// A result folder that cannot be read.
@@ -269,4 +308,21 @@ pub fn validation_rows(metrics_jsonl: &Path) -> Vec<serde_json::Value> {
             serde_json::Value::Object(kept.collect())
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stored_config_is_the_same_one_when_it_lacks_keys_at_their_defaults() {
+        let config = Experiment::default();
+        assert!(same_config(&to_yaml(&config), &config));
+        assert!(same_config("{}", &config), "every key at its default");
+        let mut other = config.clone();
+        other.seed += 1;
+        assert!(!same_config(&to_yaml(&other), &config));
+        assert!(!same_config("seed: [", &config), "not YAML");
+        assert!(!same_config("no_such_key: 1", &config), "not this build's");
+    }
 }

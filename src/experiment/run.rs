@@ -2,7 +2,8 @@
 //! the latest checkpoint), evaluated at once on each scenario and the density sweep, and
 //! written as one result folder. Cells run one after another, or `jobs` at a time on threads
 //! of this process (each cell's training is single-process already; a thread pool keeps the
-//! cells' order and the Ctrl-C handling in one place).
+//! cells' order and the Ctrl-C handling in one place). A cell whose result is of another config
+//! or protocol than the file's today (its method changed since) runs again.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -15,7 +16,7 @@ use super::report::preset_name;
 use super::results::{self, CellInfo, Files, SweepPoint};
 use super::spec::LoadedSpec;
 use crate::checkpoint;
-use crate::config::{to_yaml, ConfigError};
+use crate::config::{to_yaml, ConfigError, Experiment};
 use crate::eval::{evaluate, EvalOptions, EvalReport};
 use crate::progress::ProgressReporter;
 use crate::trainer::{train, TrainError, TrainOptions};
@@ -30,6 +31,8 @@ pub struct RunOptions {
     /// Only cells whose `METHOD/FAMILY/seed-S` matches this glob.
     pub only: Option<glob::Pattern>,
     pub jobs: usize,
+    /// Say which cells would run and why, and run none.
+    pub dry_run: bool,
     /// Set by Ctrl-C: running cells checkpoint and stop, no new cell starts.
     pub stop: Arc<AtomicBool>,
 }
@@ -73,7 +76,15 @@ pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
     let pending: Vec<&Cell> = selected
         .iter()
         .copied()
-        .filter(|c| !results::is_done(&c.parent(&opts.results), c.seed))
+        .filter(|c| match why_run(spec, c, &opts.results) {
+            Some(why) => {
+                if opts.dry_run || why != NO_RESULT {
+                    eprintln!("{}: {why}", c.id());
+                }
+                true
+            }
+            None => false,
+        })
         .collect();
     summary.skipped = selected.len() - pending.len();
     eprintln!(
@@ -83,6 +94,9 @@ pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
         summary.skipped,
         pending.len()
     );
+    if opts.dry_run {
+        return summary;
+    }
     let commit = provenance::current();
     let next = AtomicUsize::new(0);
     let done = Mutex::new(summary);
@@ -116,6 +130,20 @@ pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
     done.into_inner().unwrap_or_else(|p| p.into_inner())
 }
 
+const NO_RESULT: &str = "no result";
+
+/// Why `cell` is to run, or `None` when its result is of its config and the protocol. A result
+/// of another config or protocol is kept until the rerun's result replaces it.
+fn why_run(spec: &LoadedSpec, cell: &Cell, results: &Path) -> Option<String> {
+    let parent = cell.parent(results);
+    if !results::is_done(&parent, cell.seed) {
+        return Some(NO_RESULT.into());
+    }
+    let dir = parent.join(results::seed_folder(cell.seed));
+    results::difference(&dir, &cell.config, &spec.spec().eval)
+        .map(|why| format!("its result {why}; running it again"))
+}
+
 /// Every result a method shares with another experiment's row (`results_from`) must be of
 /// this cell's config and protocol; otherwise the two rows are not the same and sharing them
 /// would mix two experiments in one table.
@@ -129,13 +157,7 @@ pub fn check_shared(spec: &LoadedSpec, cells: &[Cell], results: &Path) -> Result
             if !results::is_done(&cell.parent(results), cell.seed) {
                 continue;
             }
-            let stored = std::fs::read_to_string(dir.join("config.yaml")).unwrap_or_default();
-            let why = if stored != to_yaml(&cell.config) {
-                Some("was trained with another config".to_string())
-            } else {
-                results::protocol_difference(&dir, &spec.spec().eval)
-            };
-            if let Some(why) = why {
+            if let Some(why) = results::difference(&dir, &cell.config, &spec.spec().eval) {
                 return Err(spec.error(
                     &format!("methods.{i}.results_from"),
                     format!(
@@ -159,7 +181,7 @@ fn run_cell(
 ) -> Result<Outcome, CellError> {
     let run_dir = cell.dir(&opts.runs);
     let config_yaml = to_yaml(&cell.config);
-    let resume = prepare_run(&run_dir, &config_yaml)?;
+    let resume = prepare_run(&run_dir, &cell.config, &config_yaml)?;
     let steps_before = if resume {
         resumed_env_steps(&run_dir)?
     } else {
@@ -211,9 +233,10 @@ fn run_cell(
 
 /// Make the run directory ready; `true` when its checkpoint is resumed. A run of another
 /// config (the method or the overrides changed since) is started over.
-fn prepare_run(run_dir: &Path, config_yaml: &str) -> Result<bool, CellError> {
+fn prepare_run(run_dir: &Path, config: &Experiment, config_yaml: &str) -> Result<bool, CellError> {
     let config_path = run_dir.join("config.yaml");
-    let same_config = std::fs::read_to_string(&config_path).is_ok_and(|c| c == config_yaml);
+    let same_config = std::fs::read_to_string(&config_path)
+        .is_ok_and(|stored| results::same_config(&stored, config));
     if checkpoint::exists(run_dir) && same_config {
         return Ok(true);
     }
