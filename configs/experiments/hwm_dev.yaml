@@ -12,8 +12,12 @@ methods:
     config: configs/dev/hwm_goal_bias.yaml
   - name: prune
     config: configs/dev/hwm_prune.yaml
+  # Eq. 8 from the predictions' errors, against hwm_nav.yaml's surprise (table1's hwm cells,
+  # whose validation curves are the other arm): seeds 0-2 (`--only 'errors/*'`).
+  - name: errors
+    config: configs/dev/hwm_errors.yaml
 reference: high_ent0
-seeds: [0]
+seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).
 set: {validation.every_steps: 150000, validation.episodes: 100}
 families:
