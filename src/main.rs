@@ -577,7 +577,8 @@ fn experiment(cmd: ExperimentCommand) -> Result<(), Failure> {
         }
         ExperimentCommand::Report { file, results, out } => {
             let spec = experiment::load(&file)?;
-            let written = report::write(&spec, &results, &out).map_err(|e| fail(1, e))?;
+            let cells = cell::resolve(&spec)?;
+            let written = report::write(&spec, &cells, &results, &out).map_err(|e| fail(1, e))?;
             println!(
                 "wrote {} and {} figures",
                 written.report.display(),

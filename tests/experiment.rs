@@ -138,6 +138,7 @@ fn the_smoke_experiment_runs_and_reports_every_cell() {
         text.contains("0.752 ± 0.023"),
         "the paper's numbers: {text}"
     );
+    assert!(!text.contains("Stale results"), "{text}");
     for fig in [
         "val_sr_apartment.svg",
         "val_sr_hm3d.svg",
@@ -293,6 +294,17 @@ fn a_cell_whose_method_changed_runs_again_and_its_result_replaces_the_old_one() 
     assert!(stderr.contains("1 to run"), "{stderr}");
     assert!(stdout(out).is_empty());
     assert_eq!(env_steps(), 64);
+    // The report counts it and says it is stale.
+    let (results, docs) = (tmp.path().join("results"), tmp.path().join("docs"));
+    let report_text = || {
+        succeed(&mut report(&file, &results, &docs));
+        std::fs::read_to_string(docs.join("change.md")).unwrap()
+    };
+    let text = report_text();
+    assert!(
+        text.contains("- `ppo/apartment/seed-0`: was trained with another config"),
+        "{text}"
+    );
 
     let rerun = stdout(succeed(&mut run(&file, tmp.path())));
     assert!(
@@ -305,6 +317,8 @@ fn a_cell_whose_method_changed_runs_again_and_its_result_replaces_the_old_one() 
         ["seed-0"],
         "nothing set aside is left"
     );
+    let text = report_text();
+    assert!(!text.contains("Stale results"), "{text}");
 }
 
 #[test]

@@ -1,12 +1,15 @@
 //! `experiment report`: `OUT/EXPERIMENT.md` and its figures in `OUT/EXPERIMENT/`, from the
 //! result folders alone (no training, no evaluation). The text depends on nothing but the
-//! experiment file and the results — no paths, dates or machine names — so it regenerates
-//! byte for byte.
+//! experiment file, the configs it names and the results — no paths, dates or machine names —
+//! so it regenerates byte for byte. Results of another config or protocol than their cells'
+//! today are listed as stale.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use super::cell::Cell;
 use super::figures::{self, Figure};
+use super::results;
 use super::spec::{ExperimentSpec, LoadedSpec, Metric};
 use super::table::{Collected, Entry};
 use crate::checkpoint::write_atomic;
@@ -28,9 +31,15 @@ pub enum ReportError {
     Figure(String),
 }
 
-/// Write the report of `spec` from `results` into `out`.
-pub fn write(spec: &LoadedSpec, results: &Path, out: &Path) -> Result<Written, ReportError> {
+/// Write the report of `spec`'s `cells` from `results` into `out`.
+pub fn write(
+    spec: &LoadedSpec,
+    cells: &[Cell],
+    results: &Path,
+    out: &Path,
+) -> Result<Written, ReportError> {
     let collected = Collected::read(spec.spec(), results, &spec.name)?;
+    let stale = stale(spec.spec(), cells, results);
     let fig_dir = out.join(&spec.name);
     std::fs::create_dir_all(&fig_dir).map_err(|e| io(&fig_dir, e))?;
     let figs = figures::all(spec.spec(), &collected).map_err(ReportError::Figure)?;
@@ -40,7 +49,7 @@ pub fn write(spec: &LoadedSpec, results: &Path, out: &Path) -> Result<Written, R
         write_atomic(&path, fig.svg.as_bytes()).map_err(|e| io(&path, e))?;
         paths.push(path);
     }
-    let text = markdown(&spec.name, spec.spec(), &collected, &figs);
+    let text = markdown(&spec.name, spec.spec(), &collected, &figs, &stale);
     let report = out.join(format!("{}.md", spec.name));
     write_atomic(&report, text.as_bytes()).map_err(|e| io(&report, e))?;
     Ok(Written {
@@ -53,8 +62,27 @@ fn io(path: &Path, e: std::io::Error) -> ReportError {
     ReportError::Io(format!("{}: {e}", path.display()))
 }
 
+/// `` `METHOD/FAMILY/seed-S`: why `` for each result that is not of its cell's config and
+/// protocol today.
+fn stale(spec: &ExperimentSpec, cells: &[Cell], results: &Path) -> Vec<String> {
+    cells
+        .iter()
+        .filter(|c| results::is_done(&c.parent(results), c.seed))
+        .filter_map(|c| {
+            let why = results::difference(&c.dir(results), &c.config, &spec.eval)?;
+            Some(format!("`{}`: {why}", c.id()))
+        })
+        .collect()
+}
+
 /// The whole Markdown text.
-pub fn markdown(name: &str, spec: &ExperimentSpec, results: &Collected, figs: &[Figure]) -> String {
+pub fn markdown(
+    name: &str,
+    spec: &ExperimentSpec,
+    results: &Collected,
+    figs: &[Figure],
+    stale: &[String],
+) -> String {
     let mut md = String::new();
     let _ = writeln!(md, "# Experiment `{name}`\n");
     md += &protocol(name, spec);
@@ -69,6 +97,14 @@ pub fn markdown(name: &str, spec: &ExperimentSpec, results: &Collected, figs: &[
         let _ = writeln!(md, "![{}]({name}/{})\n", fig.title, fig.file);
     }
     md += &cells_table(spec, results);
+    if !stale.is_empty() {
+        md += "\n**Stale results**, of another config or protocol than the experiment file \
+               gives their cells today (their method changed after they ran). They are counted \
+               above until `hwmrl experiment run` replaces them:\n\n";
+        for line in stale {
+            let _ = writeln!(md, "- {line}");
+        }
+    }
     md
 }
 
