@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use hwmrl_envs::check::Invalid;
 use hwmrl_envs::nav::ObstaclePreset;
 
-use super::results::seed_folder;
+use super::results::{self, seed_folder};
 use super::spec::{EvalProtocol, LoadedSpec};
 use crate::config::{ConfigError, EnvConfig, Experiment, Loaded};
 use crate::preflight;
@@ -41,6 +41,14 @@ impl Cell {
     /// The cell's own folder below `root` (its run directory, or its result folder).
     pub fn dir(&self, root: &Path) -> PathBuf {
         self.parent(root).join(seed_folder(self.seed))
+    }
+
+    /// Why the cell's result below `results` is stale (of another config than the cell's, or
+    /// not of `eval`); `None` when it is current or there is none.
+    pub fn stale_result(&self, results: &Path, eval: &EvalProtocol) -> Option<String> {
+        results::is_done(&self.parent(results), self.seed)
+            .then(|| results::difference(&self.dir(results), &self.config, eval))
+            .flatten()
     }
 }
 

@@ -9,7 +9,6 @@ use std::path::{Path, PathBuf};
 
 use super::cell::Cell;
 use super::figures::{self, Figure};
-use super::results;
 use super::spec::{ExperimentSpec, LoadedSpec, Metric};
 use super::table::{Collected, Entry};
 use crate::checkpoint::write_atomic;
@@ -67,9 +66,8 @@ fn io(path: &Path, e: std::io::Error) -> ReportError {
 fn stale(spec: &ExperimentSpec, cells: &[Cell], results: &Path) -> Vec<String> {
     cells
         .iter()
-        .filter(|c| results::is_done(&c.parent(results), c.seed))
         .filter_map(|c| {
-            let why = results::difference(&c.dir(results), &c.config, &spec.eval)?;
+            let why = c.stale_result(results, &spec.eval)?;
             Some(format!("`{}`: {why}", c.id()))
         })
         .collect()

@@ -76,14 +76,18 @@ pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
     let pending: Vec<&Cell> = selected
         .iter()
         .copied()
-        .filter(|c| match why_run(spec, c, &opts.results) {
-            Some(why) => {
-                if opts.dry_run || why != NO_RESULT {
-                    eprintln!("{}: {why}", c.id());
+        .filter(|c| {
+            if !results::is_done(&c.parent(&opts.results), c.seed) {
+                if opts.dry_run {
+                    eprintln!("{}: no result", c.id());
                 }
-                true
+                return true;
             }
-            None => false,
+            let stale = c.stale_result(&opts.results, &spec.spec().eval);
+            if let Some(why) = &stale {
+                eprintln!("{}: its result {why}; running it again", c.id());
+            }
+            stale.is_some()
         })
         .collect();
     summary.skipped = selected.len() - pending.len();
@@ -130,20 +134,6 @@ pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
     done.into_inner().unwrap_or_else(|p| p.into_inner())
 }
 
-const NO_RESULT: &str = "no result";
-
-/// Why `cell` is to run, or `None` when its result is of its config and the protocol. A result
-/// of another config or protocol is kept until the rerun's result replaces it.
-fn why_run(spec: &LoadedSpec, cell: &Cell, results: &Path) -> Option<String> {
-    let parent = cell.parent(results);
-    if !results::is_done(&parent, cell.seed) {
-        return Some(NO_RESULT.into());
-    }
-    let dir = parent.join(results::seed_folder(cell.seed));
-    results::difference(&dir, &cell.config, &spec.spec().eval)
-        .map(|why| format!("its result {why}; running it again"))
-}
-
 /// Every result a method shares with another experiment's row (`results_from`) must be of
 /// this cell's config and protocol; otherwise the two rows are not the same and sharing them
 /// would mix two experiments in one table.
@@ -153,11 +143,8 @@ pub fn check_shared(spec: &LoadedSpec, cells: &[Cell], results: &Path) -> Result
             continue;
         };
         for cell in cells.iter().filter(|c| c.method == m.name) {
-            let dir = cell.dir(results);
-            if !results::is_done(&cell.parent(results), cell.seed) {
-                continue;
-            }
-            if let Some(why) = results::difference(&dir, &cell.config, &spec.spec().eval) {
+            if let Some(why) = cell.stale_result(results, &spec.spec().eval) {
+                let dir = cell.dir(results);
                 return Err(spec.error(
                     &format!("methods.{i}.results_from"),
                     format!(
