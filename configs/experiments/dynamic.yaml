@@ -1,0 +1,28 @@
+# Issue 15's acceptance: hwm against the two flat baselines in the dynamic scenes, 1,000 greedy
+# test episodes per preset (table1 uses 200), seeds 0-2, hwm the reference of Welch's tests.
+# Training and validation are table1's (`set` below is the same), so a table1 run directory of
+# the same method and seed can be copied to runs/dynamic/ and is evaluated without retraining.
+#
+#   hwmrl experiment run configs/experiments/dynamic.yaml [--only 'ppo_e2e/*'] [--jobs 2]
+#   hwmrl experiment report configs/experiments/dynamic.yaml   # docs/results/dynamic.md
+#
+methods:
+  - name: hwm
+    config: configs/hwm_nav.yaml
+  - name: ppo_e2e
+    config: configs/ppo_nav.yaml
+  - name: single_wm
+    config: configs/baselines/single_wm.yaml
+reference: hwm
+seeds: [0, 1, 2]
+set: {validation.every_steps: 150000, validation.episodes: 100}
+families:
+  apartment: {}
+eval:
+  split: test
+  scenarios: [mild, dense]
+  episodes: 1000
+  policy: greedy
+  seed: 1000
+  headline: dense
+  sweep: {counts: []}
