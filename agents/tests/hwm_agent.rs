@@ -254,6 +254,28 @@ fn each_loss_moves_only_its_parameters() {
 }
 
 #[test]
+fn the_low_level_shapes_the_local_model_only_when_it_reads_its_state() {
+    let device = Device::flex().autodiff();
+    for reads in [false, true] {
+        let cfg = HwmConfig {
+            low_reads_local_state: reads,
+            ..small()
+        };
+        let (a, spaces) = agent(&cfg, &device);
+        let eval = a.evaluate(&train_batch(&a, &spaces, 6, 2, 100));
+        let gr = GradientsParams::from_grads(eval.heads[1].log_prob.clone().sum().backward(), &a);
+        assert!(moved(&a.low, &gr) && moved(&a.encoder, &gr));
+        assert_eq!(moved(a.local.as_ref().unwrap(), &gr), reads);
+    }
+    let invalid = HwmConfig {
+        local_model: false,
+        low_reads_local_state: true,
+        ..small()
+    };
+    assert!(invalid.validate().is_err());
+}
+
+#[test]
 fn every_ablation_changes_the_computation() {
     let device = Device::flex();
     let full_cfg = small();

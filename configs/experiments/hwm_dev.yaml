@@ -16,6 +16,9 @@ methods:
   # whose validation curves are the other arm): seeds 0-2 (`--only 'errors/*'`).
   - name: errors
     config: configs/dev/hwm_errors.yaml
+  # The low level also reads the local model's state (`--only 'low_local/*'`).
+  - name: low_local
+    config: configs/dev/hwm_low_local.yaml
 reference: high_ent0
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).

@@ -88,10 +88,10 @@ impl HwmAgent {
         });
         let d_low = dz
             + 3
-            + if cfg.local_model {
-                2 * NUM_DIRECTIONS
-            } else {
-                0
+            + match (cfg.local_model, cfg.low_reads_local_state) {
+                (true, true) => 2 * NUM_DIRECTIONS + cfg.local_hidden,
+                (true, false) => 2 * NUM_DIRECTIONS,
+                (false, _) => 0,
             };
         let mut agent = Self {
             low: LowHead::new(

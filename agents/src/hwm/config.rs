@@ -46,6 +46,11 @@ pub struct HwmConfig {
     /// place is below `blocked_below`, while another candidate remains. Without it a reached or
     /// blocked sub-goal triggers a new decision that may pick it again, and the robot stays.
     pub prune_candidates: bool,
+    /// The low level also reads the local model's GRU state, not detached, so the low level's
+    /// PPO loss shapes the local model beside its own losses, as `single_wm`'s shapes its one
+    /// state. Off, the low level reads only q̂ and r̂ at the 8 probes (detached). The paper's
+    /// low level acts "from the current state" and leaves which state open.
+    pub low_reads_local_state: bool,
     /// Added to the goal node's score S before the high level's softmax (not in the paper,
     /// which leaves the initial high-level policy open). Scores start near zero, so the
     /// untrained high level picks the goal with probability e^b / (e^b + n − 1) among n
@@ -92,6 +97,7 @@ impl Default for HwmConfig {
             high_period: 10,
             blocked_below: 0.2,
             prune_candidates: false,
+            low_reads_local_state: false,
             goal_bias: 0.0,
             adapt: Adapt::Surprise,
             alpha0: 1.0,
@@ -145,6 +151,11 @@ impl HwmConfig {
         positive("local_range", self.local_range.into())?;
         within("high_period", self.high_period, 1, 10_000)?;
         unit("blocked_below", self.blocked_below.into())?;
+        check(
+            self.local_model || !self.low_reads_local_state,
+            "low_reads_local_state",
+            || "needs local_model: true".to_string(),
+        )?;
         in_range("goal_bias", self.goal_bias.into(), -20.0, 20.0)?;
         for (name, range, start) in [
             ("alpha", self.alpha_range, self.alpha0),

@@ -128,7 +128,8 @@ pub fn needs_decision(
 
 /// The low level at act time and in the update.
 impl HwmAgent {
-    /// The low level's input: state, sub-goal (dist, cos, sin; raw) and detached local outputs.
+    /// The low level's input: state, sub-goal (dist, cos, sin; raw), the detached local outputs
+    /// and, with `low_reads_local_state`, the local model's state.
     pub(super) fn low_input(
         &self,
         state: Tensor<2>,
@@ -140,6 +141,9 @@ impl HwmAgent {
         if let Some(p) = local {
             parts.push(sigmoid(p.feasibility.clone().detach()));
             parts.push(sigmoid(p.risk.clone().detach()));
+            if self.cfg.low_reads_local_state {
+                parts.push(p.state.clone());
+            }
         }
         Tensor::cat(parts, 1)
     }
