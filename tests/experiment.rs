@@ -127,13 +127,15 @@ fn the_smoke_experiment_runs_and_reports_every_cell() {
     for family in ["## apartment", "## hm3d"] {
         assert!(text.contains(family), "{text}");
     }
-    // Every method in every (family, scenario) table has its seed.
+    // Every method has its seed in every (family, scenario) table and in the table beneath it
+    // of how the episodes went.
     assert_eq!(
         text.matches("| hwm (reference) | 1/1 | ").count(),
-        4,
+        8,
         "{text}"
     );
-    assert_eq!(text.matches("| ppo_e2e | 1/1 | ").count(), 4, "{text}");
+    assert_eq!(text.matches("| ppo_e2e | 1/1 | ").count(), 8, "{text}");
+    assert_eq!(text.matches("| contact steps / m |").count(), 4, "{text}");
     assert!(
         text.contains("0.752 ± 0.023"),
         "the paper's numbers: {text}"
@@ -440,6 +442,28 @@ fn the_fixture_report_holds_the_statistics_scipy_gives() {
         table.contains("| ppo_e2e | 2/3 | 0.630 ± 0.042 [±0.381, p 0.092]"),
         "{table}"
     );
+}
+
+#[test]
+fn the_fixture_report_says_how_the_episodes_went_where_the_evaluations_record_it() {
+    // Apartment dense (mean_length, path_length, contacts): hwm (150, 5, 2), (160, 4, 2),
+    // (170, 6, 3) → contact steps per metre 0.4, 0.5, 0.5; ppo (120, 6, 6), (130, 8, 4) → 1.0,
+    // 0.5. Welch's p of ppo's lengths against hwm's: t = −35/√(50/2 + 100/3) = −4.583 on
+    // 2.88 dof, p = 0.021. The static evaluations record none, so static has no such table.
+    let text = std::fs::read_to_string(fixture().join("expected/fixture.md")).unwrap();
+    let apartment = text.split("## hm3d").next().unwrap();
+    let (dense, stat) = apartment.split_once("### static").unwrap();
+    let header = "| method | seeds | episode length (steps) | walked (m) | contact steps / m |";
+    assert!(dense.contains(header), "{dense}");
+    assert!(
+        dense.contains("| hwm (reference) | 3/3 | 160.0 ± 10.0 [±24.8] | 5.00 ± 1.00 [±2.48] | 0.467 ± 0.058 [±0.143] |"),
+        "{dense}"
+    );
+    assert!(
+        dense.contains("| ppo_e2e | 2/3 | 125.0 ± 7.1 [±63.5, p 0.021] | 7.00 ± 1.41 [±12.71, p 0.248] | 0.750 ± 0.354 [±3.177, p 0.458] |"),
+        "{dense}"
+    );
+    assert!(!stat.contains(header), "{stat}");
 }
 
 #[test]

@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 
 use super::cell::Cell;
 use super::figures::{self, Figure};
-use super::spec::{ExperimentSpec, LoadedSpec, Metric};
-use super::table::{Collected, Entry};
+use super::spec::{ExperimentSpec, LoadedSpec, Method, Metric};
+use super::table::{Collected, Entry, Measure};
 use crate::checkpoint::write_atomic;
 use crate::config::to_yaml;
 
@@ -163,7 +163,10 @@ fn protocol(name: &str, spec: &ExperimentSpec) -> String {
          half-width of the mean and Welch's two-sided p against the reference `{}` (– where \
          a group has fewer than two seeds or neither varies). SR: success rate, SPL: success \
          weighted by path length, CR: share of episodes with a contact with a pedestrian. The \
-         paper's columns are its Table numbers (mean ± SD, N = 5) where the file gives them.\n",
+         paper's columns are its Table numbers (mean ± SD, N = 5) where the file gives them. \
+         Below a scenario's table, where its evaluations record them: the mean episode length, \
+         the metres walked and the steps in contact with a pedestrian per metre walked, since a \
+         policy that stops early or turns in place has a low CR too.\n",
         spec.reference()
     );
     s
@@ -181,31 +184,15 @@ fn scenario_table(
         "### {scenario}{}\n\n",
         if headline { " (headline)" } else { "" }
     );
-    let mut header = vec!["method".to_string(), "seeds".to_string()];
-    header.extend(Metric::ALL.map(|m| m.label().to_string()));
+    let metrics = Metric::ALL.map(Measure::from);
+    let mut header = header(&metrics);
     if paper {
         header.extend(Metric::ALL.map(|m| format!("paper {}", m.label())));
     }
     s += &row(&header);
     s += &row(&vec!["---".to_string(); header.len()]);
-    let reference = spec.reference();
     for m in &spec.methods {
-        let n = results
-            .cells(&m.name, family)
-            .iter()
-            .filter(|c| c.scenarios.contains_key(scenario))
-            .count();
-        let label = if m.name == reference {
-            format!("{} (reference)", m.name)
-        } else {
-            m.name.clone()
-        };
-        let mut cells = vec![label, format!("{n}/{}", spec.seeds.len())];
-        for metric in Metric::ALL {
-            let entry = results.entry(&m.name, reference, family, scenario, metric);
-            let is_ref = m.name == reference;
-            cells.push(entry.map_or("–".into(), |e| format_entry(&e, is_ref)));
-        }
+        let mut cells = method_cells(spec, results, m, family, scenario, &metrics);
         if paper {
             let numbers = m.paper.get(family);
             for metric in Metric::ALL {
@@ -216,17 +203,75 @@ fn scenario_table(
         s += &row(&cells);
     }
     s.push('\n');
+    s + &episodes_table(spec, results, family, scenario)
+}
+
+/// How the episodes went, where any cell's evaluation says: a policy that stops early or turns
+/// in place has a low CR too.
+fn episodes_table(
+    spec: &ExperimentSpec,
+    results: &Collected,
+    family: &str,
+    scenario: &str,
+) -> String {
+    let measures = Measure::EPISODES;
+    let recorded = |m: &Method| {
+        !results
+            .values(&m.name, family, scenario, measures[0])
+            .is_empty()
+    };
+    if !spec.methods.iter().any(recorded) {
+        return String::new();
+    }
+    let header = header(&measures);
+    let mut s = row(&header) + &row(&vec!["---".to_string(); header.len()]);
+    for m in &spec.methods {
+        s += &row(&method_cells(spec, results, m, family, scenario, &measures));
+    }
+    s.push('\n');
     s
+}
+
+fn header(measures: &[Measure]) -> Vec<String> {
+    let mut header = vec!["method".to_string(), "seeds".to_string()];
+    header.extend(measures.iter().map(|m| m.label().to_string()));
+    header
+}
+
+/// A method's name, the seeds that have the first of `measures`, and an entry per measure.
+fn method_cells(
+    spec: &ExperimentSpec,
+    results: &Collected,
+    m: &Method,
+    family: &str,
+    scenario: &str,
+    measures: &[Measure],
+) -> Vec<String> {
+    let reference = spec.reference();
+    let is_ref = m.name == reference;
+    let n = results.values(&m.name, family, scenario, measures[0]).len();
+    let label = if is_ref {
+        format!("{} (reference)", m.name)
+    } else {
+        m.name.clone()
+    };
+    let mut cells = vec![label, format!("{n}/{}", spec.seeds.len())];
+    for &measure in measures {
+        let entry = results.entry(&m.name, reference, family, scenario, measure);
+        let text = entry.map(|e| format_entry(&e, is_ref, measure.decimals()));
+        cells.push(text.unwrap_or_else(|| "–".into()));
+    }
+    cells
 }
 
 fn row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))
 }
 
-/// `0.752 ± 0.023 [±0.029, p 0.012]`; the reference has no p.
-fn format_entry(e: &Entry, reference: bool) -> String {
+/// `0.752 ± 0.023 [±0.029, p 0.012]` (with `decimals` 3); the reference has no p.
+fn format_entry(e: &Entry, reference: bool, decimals: usize) -> String {
     let ci = if e.summary.ci95.is_finite() {
-        format!("±{:.3}", e.summary.ci95)
+        format!("±{:.decimals$}", e.summary.ci95)
     } else {
         "±–".into()
     };
@@ -235,7 +280,8 @@ fn format_entry(e: &Entry, reference: bool) -> String {
         (false, Some(w)) => format!(", p {}", format_p(w.p_two_sided)),
         (false, None) => ", p –".into(),
     };
-    format!("{:.3} ± {:.3} [{ci}{p}]", e.summary.mean, e.summary.sd)
+    let (mean, sd) = (e.summary.mean, e.summary.sd);
+    format!("{mean:.decimals$} ± {sd:.decimals$} [{ci}{p}]")
 }
 
 fn format_p(p: f64) -> String {

@@ -155,12 +155,43 @@ fn bad(path: &Path, message: impl ToString) -> ResultsError {
     }
 }
 
-/// SR, SPL and CR of one evaluation.
+/// SR, SPL and CR of one evaluation, and how its episodes went where the evaluation says.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Scores {
     pub sr: f64,
     pub spl: f64,
     pub cr: f64,
+    pub episodes: Option<Episodes>,
+}
+
+/// How an evaluation's episodes went (`eval --json`'s `mean_length` and its `metrics`'
+/// `path_length` and `contacts`): what tells a policy that reaches its goals from one that
+/// stops early or turns in place, which has a low CR too.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Episodes {
+    /// Mean episode length (steps).
+    pub length: f64,
+    /// Mean path walked (m).
+    pub walked: f64,
+    /// Mean steps in contact with a pedestrian per episode.
+    pub contacts: f64,
+}
+
+impl Episodes {
+    /// Steps in contact with a pedestrian per metre walked (the mean contact steps over the
+    /// mean path); `None` where no episode moved.
+    pub fn contacts_per_metre(&self) -> Option<f64> {
+        (self.walked > 0.0).then(|| self.contacts / self.walked)
+    }
+
+    fn from_eval(eval: &serde_json::Value) -> Option<Self> {
+        let metric = |key| eval.get("metrics")?.get(key)?.as_f64();
+        Some(Episodes {
+            length: eval.get("mean_length")?.as_f64()?,
+            walked: metric("path_length")?,
+            contacts: metric("contacts")?,
+        })
+    }
 }
 
 impl Scores {
@@ -187,6 +218,7 @@ impl Scores {
             sr: get(Metric::Sr)?,
             spl: get(Metric::Spl)?,
             cr: get(Metric::Cr)?,
+            episodes: Episodes::from_eval(eval),
         })
     }
 }

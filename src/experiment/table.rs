@@ -16,6 +16,56 @@ pub struct Collected {
     cells: BTreeMap<(String, String), Vec<CellResult>>,
 }
 
+/// A number per cell and scenario that a table shows: a metric of the paper's tables, or one
+/// of how the episodes went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Measure {
+    Metric(Metric),
+    Length,
+    Walked,
+    ContactsPerMetre,
+}
+
+impl From<Metric> for Measure {
+    fn from(m: Metric) -> Self {
+        Measure::Metric(m)
+    }
+}
+
+impl Measure {
+    /// How the episodes went, in the order of the report's columns.
+    pub const EPISODES: [Measure; 3] =
+        [Measure::Length, Measure::Walked, Measure::ContactsPerMetre];
+
+    /// Its value in one evaluation; `None` where the evaluation does not say.
+    pub fn of(self, s: &Scores) -> Option<f64> {
+        match self {
+            Measure::Metric(m) => Some(s.get(m)),
+            Measure::Length => s.episodes.map(|e| e.length),
+            Measure::Walked => s.episodes.map(|e| e.walked),
+            Measure::ContactsPerMetre => s.episodes.and_then(|e| e.contacts_per_metre()),
+        }
+    }
+
+    /// Decimals in a table: rates to the thousandth, steps to the tenth, metres to the cm.
+    pub fn decimals(self) -> usize {
+        match self {
+            Measure::Metric(_) | Measure::ContactsPerMetre => 3,
+            Measure::Length => 1,
+            Measure::Walked => 2,
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Measure::Metric(m) => m.label(),
+            Measure::Length => "episode length (steps)",
+            Measure::Walked => "walked (m)",
+            Measure::ContactsPerMetre => "contact steps / m",
+        }
+    }
+}
+
 /// One entry of a table: the summary over seeds and the test against the reference.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Entry {
@@ -59,12 +109,19 @@ impl Collected {
         self.cells.values().flatten()
     }
 
-    /// One value per present seed that evaluated `scenario`.
-    pub fn values(&self, method: &str, family: &str, scenario: &str, metric: Metric) -> Vec<f64> {
+    /// One value per present seed that evaluated `scenario` (and, for how the episodes went,
+    /// recorded it).
+    pub fn values(
+        &self,
+        method: &str,
+        family: &str,
+        scenario: &str,
+        measure: impl Into<Measure>,
+    ) -> Vec<f64> {
+        let measure = measure.into();
         self.cells(method, family)
             .iter()
-            .filter_map(|c| c.scenarios.get(scenario))
-            .map(|s| s.get(metric))
+            .filter_map(|c| measure.of(c.scenarios.get(scenario)?))
             .collect()
     }
 
@@ -76,14 +133,15 @@ impl Collected {
         reference: &str,
         family: &str,
         scenario: &str,
-        metric: Metric,
+        measure: impl Into<Measure>,
     ) -> Option<Entry> {
-        let xs = self.values(method, family, scenario, metric);
+        let measure = measure.into();
+        let xs = self.values(method, family, scenario, measure);
         if xs.is_empty() {
             return None;
         }
         let welch = (method != reference)
-            .then(|| welch_if_testable(&xs, &self.values(reference, family, scenario, metric)))
+            .then(|| welch_if_testable(&xs, &self.values(reference, family, scenario, measure)))
             .flatten();
         Some(Entry {
             summary: summarize(&xs),
