@@ -467,6 +467,26 @@ fn the_fixture_report_says_how_the_episodes_went_where_the_evaluations_record_it
 }
 
 #[test]
+fn the_fixture_report_tests_the_papers_claims_it_has_numbers_for() {
+    // The file gives the paper's SPL and CR for hwm alone, and only apartment numbers for ppo:
+    // one claim, SR on apartment, in the same order here (0.740 vs 0.630) but p 0.092.
+    let text = std::fs::read_to_string(fixture().join("expected/fixture.md")).unwrap();
+    let (apartment, hm3d) = text.split_once("## hm3d").unwrap();
+    let claims = apartment
+        .split("### The paper's claims on dense")
+        .nth(1)
+        .unwrap();
+    assert!(
+        claims.contains(
+            "| hwm's SR above ppo_e2e's | 0.752 vs 0.631 | 0.740 vs 0.630 | 0.092 | same order, not significant |"
+        ),
+        "{claims}"
+    );
+    assert_eq!(claims.matches("| hwm's ").count(), 1, "{claims}");
+    assert!(!hm3d.contains("The paper's claims"), "{hm3d}");
+}
+
+#[test]
 fn the_shipped_experiment_files_resolve_every_cell() {
     // Each method's config loads with every family's and seed's overrides and its agent builds,
     // as `experiment run` checks before training anything (method paths are relative to the

@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::cell::Cell;
+use super::claims;
 use super::figures::{self, Figure};
 use super::spec::{ExperimentSpec, LoadedSpec, Method, Metric};
 use super::table::{Collected, Entry, Measure};
@@ -89,6 +90,7 @@ pub fn markdown(
         for scenario in &ordered_scenarios(spec) {
             md += &scenario_table(spec, results, family, scenario);
         }
+        md += &claims::table(spec, results, family);
     }
     md += "## Figures\n\n";
     for fig in figs {
@@ -264,7 +266,7 @@ fn method_cells(
     cells
 }
 
-fn row(cells: &[String]) -> String {
+pub(super) fn row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))
 }
 
@@ -284,7 +286,7 @@ fn format_entry(e: &Entry, reference: bool, decimals: usize) -> String {
     format!("{mean:.decimals$} ± {sd:.decimals$} [{ci}{p}]")
 }
 
-fn format_p(p: f64) -> String {
+pub(super) fn format_p(p: f64) -> String {
     if p < 0.001 {
         "< 0.001".into()
     } else {
