@@ -19,6 +19,10 @@ methods:
   # The low level also reads the local model's state (`--only 'low_local/*'`).
   - name: low_local
     config: configs/dev/hwm_low_local.yaml
+  # λ4 = 0 (table2's no_cons ablation): its seed 0 on the test split had dense SR 0.795 against
+  # the full model's 0.530 (3 seeds), and a validation curve of 0.584 against 0.42-0.46.
+  - name: cons0
+    config: configs/ablations/no_cons.yaml
 reference: high_ent0
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).
