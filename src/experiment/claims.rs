@@ -131,37 +131,25 @@ mod tests {
 
     #[test]
     fn verdicts_follow_the_order_and_the_significance() {
-        // The paper: reference 0.75 above the method's 0.63.
+        // The paper: reference 0.75 above the method's 0.63; a lower-is-better metric is
+        // ordered the same way (the paper's CR 0.20 below 0.31).
         let paper = (0.75, 0.63);
-        assert_eq!(
-            Verdict::of(paper, (0.7, 0.6), Some(0.01)),
-            Some(Verdict::Holds)
-        );
-        assert_eq!(
-            Verdict::of(paper, (0.7, 0.6), Some(0.2)),
-            Some(Verdict::SameOrder)
-        );
-        assert_eq!(
-            Verdict::of(paper, (0.7, 0.6), None),
-            Some(Verdict::SameOrder)
-        );
-        assert_eq!(
-            Verdict::of(paper, (0.5, 0.6), Some(0.3)),
-            Some(Verdict::Opposite)
-        );
-        assert_eq!(
-            Verdict::of(paper, (0.5, 0.6), Some(0.04)),
-            Some(Verdict::Contradicted)
-        );
-        assert_eq!(
-            Verdict::of(paper, (0.6, 0.6), Some(1.0)),
-            Some(Verdict::Equal)
-        );
-        // A lower-is-better metric is ordered the same way: the paper's CR 0.20 below 0.31.
-        assert_eq!(
-            Verdict::of((0.20, 0.31), (0.5, 0.65), Some(0.02)),
-            Some(Verdict::Holds)
-        );
-        assert_eq!(Verdict::of((0.4, 0.4), (0.5, 0.6), Some(0.01)), None);
+        let cases = [
+            (paper, (0.7, 0.6), Some(0.01), Some(Verdict::Holds)),
+            (paper, (0.7, 0.6), Some(0.2), Some(Verdict::SameOrder)),
+            (paper, (0.7, 0.6), None, Some(Verdict::SameOrder)),
+            (paper, (0.5, 0.6), Some(0.3), Some(Verdict::Opposite)),
+            (paper, (0.5, 0.6), Some(0.04), Some(Verdict::Contradicted)),
+            (paper, (0.6, 0.6), Some(1.0), Some(Verdict::Equal)),
+            ((0.20, 0.31), (0.5, 0.65), Some(0.02), Some(Verdict::Holds)),
+            ((0.4, 0.4), (0.5, 0.6), Some(0.01), None),
+        ];
+        for (paper, ours, p, want) in cases {
+            assert_eq!(
+                Verdict::of(paper, ours, p),
+                want,
+                "{paper:?} {ours:?} {p:?}"
+            );
+        }
     }
 }

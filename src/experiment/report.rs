@@ -187,7 +187,7 @@ fn scenario_table(
         if headline { " (headline)" } else { "" }
     );
     let metrics = Metric::ALL.map(Measure::from);
-    let mut header = header(&metrics);
+    let mut header = column_names(&metrics);
     if paper {
         header.extend(Metric::ALL.map(|m| format!("paper {}", m.label())));
     }
@@ -225,7 +225,7 @@ fn episodes_table(
     if !spec.methods.iter().any(recorded) {
         return String::new();
     }
-    let header = header(&measures);
+    let header = column_names(&measures);
     let mut s = row(&header) + &row(&vec!["---".to_string(); header.len()]);
     for m in &spec.methods {
         s += &row(&method_cells(spec, results, m, family, scenario, &measures));
@@ -234,7 +234,7 @@ fn episodes_table(
     s
 }
 
-fn header(measures: &[Measure]) -> Vec<String> {
+fn column_names(measures: &[Measure]) -> Vec<String> {
     let mut header = vec!["method".to_string(), "seeds".to_string()];
     header.extend(measures.iter().map(|m| m.label().to_string()));
     header
