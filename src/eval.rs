@@ -9,7 +9,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
-use hwmrl_envs::VecEnv;
+use hwmrl_envs::{Action, Actions, VecEnv};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -231,14 +231,17 @@ pub fn play<A: Agent>(
             EvalPolicy::Sample => ActMode::Sample(&mut rng),
         };
         let act = agent.act(venv.obs(), &starts, &mut memory, mode);
-        if let Some(file) = trace.as_mut() {
-            for (e, record) in memory.trace().into_iter().enumerate() {
+        let records = trace.is_some().then(|| memory.trace());
+        venv.step(&act.env_actions)?;
+        if let (Some(file), Some(records)) = (trace.as_mut(), records) {
+            for (e, record) in records.into_iter().enumerate() {
                 if counts[e] < targets[e] {
-                    file.write(&trace_line(e, counts[e], steps[e], record))?;
+                    let mut line = trace_line(e, counts[e], steps[e], record);
+                    add_outcome(&mut line, &act.env_actions, &venv, e);
+                    file.write(&line)?;
                 }
             }
         }
-        venv.step(&act.env_actions)?;
         agent.observe(venv.info(), &mut memory);
         for ep in venv.finished() {
             if counts[ep.env] < targets[ep.env] {
@@ -261,6 +264,28 @@ pub fn play<A: Agent>(
         file.finish()?;
     }
     Ok((returns, lengths, metrics))
+}
+
+/// What env `e`'s step did, added to its trace line: the action it took and its scalar info
+/// (e.g. the navigation world's `contact_moving`, `d_obs`), so a trace says which decision
+/// led to which event.
+fn add_outcome(line: &mut serde_json::Value, actions: &Actions, venv: &VecEnv, e: usize) {
+    let Some(line) = line.as_object_mut() else {
+        return;
+    };
+    let action = match actions.get(e) {
+        Action::Discrete(a) => serde_json::json!(a),
+        Action::Continuous(x) => serde_json::json!(x),
+    };
+    line.insert("action".into(), action);
+    let info = venv.info();
+    for (i, spec) in venv.info_space().fields.iter().enumerate() {
+        if spec.len() == 1 {
+            if let Some(&v) = info.fields[i].to_f32().get(e) {
+                line.insert(spec.name.clone(), serde_json::json!(v));
+            }
+        }
+    }
 }
 
 /// One trace line: where it belongs, then the agent's record.

@@ -138,8 +138,19 @@ fn eval_writes_one_trace_line_per_step_of_every_counted_episode() {
         *step += 1;
         assert_eq!(l["q_h"].as_array().unwrap().len(), 24);
         assert_eq!(l["risk_dirs"].as_array().unwrap().len(), 8);
+        assert!(l["action"].as_u64().unwrap() < 4, "{}", l["action"]);
     }
     assert_eq!(next.len() as f64, episodes);
+    // Each line has its step's events: their moving contacts add up to the episodes' metric.
+    let contacts: f64 = lines
+        .iter()
+        .map(|l| l["contact_moving"].as_f64().unwrap())
+        .sum();
+    let reported = report["metrics"]["contacts"].as_f64().unwrap() * episodes;
+    assert!(
+        (contacts - reported).abs() < 1e-6,
+        "{contacts} vs {reported}"
+    );
     assert!(!tmp.path().join("trace.jsonl.tmp").exists());
     assert_eq!(report["policy"], "greedy");
 
