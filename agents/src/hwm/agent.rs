@@ -551,7 +551,7 @@ impl Agent for HwmAgent {
         if self.global.is_some() {
             heads.push(self.high_eval(batch, h.clone(), local.as_ref()));
         }
-        let (logits, value) = self.low.forward(self.low_input(h, subgoal, local.as_ref()));
+        let (logits, value) = self.low_forward(h, subgoal, local.as_ref());
         if self.global.is_some() {
             let sub = f32s(&batch.extras, self.extra("subgoal"));
             // The high head's action is the current sub-goal node.

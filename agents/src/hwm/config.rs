@@ -51,6 +51,12 @@ pub struct HwmConfig {
     /// state. Off, the low level reads only q̂ and r̂ at the 8 probes (detached). The paper's
     /// low level acts "from the current state" and leaves which state open.
     pub low_reads_local_state: bool,
+    /// The risk shield: subtracted, times σ(r̂) of the probe straight ahead, from the low
+    /// level's forward logit, at act time and in the update alike (so PPO's ratios see the
+    /// policy that acted). The paper's low level is "modulated by the predicted local risk"
+    /// without saying how; every contact is the robot's own forward move (pedestrians yield),
+    /// so this is the one action to modulate. 0 turns it off.
+    pub risk_shield: f32,
     /// Added to the goal node's score S before the high level's softmax (not in the paper,
     /// which leaves the initial high-level policy open). Scores start near zero, so the
     /// untrained high level picks the goal with probability e^b / (e^b + n − 1) among n
@@ -98,6 +104,7 @@ impl Default for HwmConfig {
             blocked_below: 0.2,
             prune_candidates: false,
             low_reads_local_state: false,
+            risk_shield: 0.0,
             goal_bias: 0.0,
             adapt: Adapt::Surprise,
             alpha0: 1.0,
@@ -154,6 +161,12 @@ impl HwmConfig {
         check(
             self.local_model || !self.low_reads_local_state,
             "low_reads_local_state",
+            || "needs local_model: true".to_string(),
+        )?;
+        in_range("risk_shield", self.risk_shield.into(), 0.0, 100.0)?;
+        check(
+            self.local_model || self.risk_shield == 0.0,
+            "risk_shield",
             || "needs local_model: true".to_string(),
         )?;
         in_range("goal_bias", self.goal_bias.into(), -20.0, 20.0)?;

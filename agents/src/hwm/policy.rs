@@ -8,6 +8,7 @@ use hwmrl_envs::ObsBatch;
 
 use super::agent::{f32s, HwmAgent, Step, Subgoal};
 use super::config::HwmConfig;
+use super::consistency::FORWARD;
 use super::local_model::{LocalPrediction, LocalStep};
 use crate::activation::sigmoid;
 use crate::agent::HeadAct;
@@ -126,11 +127,23 @@ pub fn needs_decision(
         || feasibility.is_some_and(|f| f < cfg.blocked_below)
 }
 
+/// `logits` `[rows, 4]` with `weight` · σ(r̂ ahead) taken from FORWARD's; `risk` are the
+/// probes' logits `[rows, 8]` (direction 0 straight ahead), detached: the shield steers the
+/// policy, it does not train the risk head.
+pub fn shield(logits: Tensor<2>, risk: Tensor<2>, weight: f32) -> Tensor<2> {
+    let [rows, actions] = logits.dims();
+    let ahead = sigmoid(risk.detach().narrow(1, 0, 1)) * weight;
+    let device = logits.device();
+    let zeros = |n: usize| Tensor::zeros([rows, n], &device);
+    let penalty = Tensor::cat(vec![zeros(FORWARD), ahead, zeros(actions - FORWARD - 1)], 1);
+    logits - penalty
+}
+
 /// The low level at act time and in the update.
 impl HwmAgent {
     /// The low level's input: state, sub-goal (dist, cos, sin; raw), the detached local outputs
     /// and, with `low_reads_local_state`, the local model's state.
-    pub(super) fn low_input(
+    fn low_input(
         &self,
         state: Tensor<2>,
         subgoal: Tensor<2>,
@@ -146,6 +159,22 @@ impl HwmAgent {
             }
         }
         Tensor::cat(parts, 1)
+    }
+
+    /// The low level's logits (with the risk shield) and value.
+    pub(super) fn low_forward(
+        &self,
+        state: Tensor<2>,
+        subgoal: Tensor<2>,
+        local: Option<&LocalPrediction>,
+    ) -> (Tensor<2>, Tensor<1>) {
+        let (logits, value) = self.low.forward(self.low_input(state, subgoal, local));
+        match local {
+            Some(p) if self.cfg.risk_shield > 0.0 => {
+                (shield(logits, p.risk.clone(), self.cfg.risk_shield), value)
+            }
+            _ => (logits, value),
+        }
     }
 
     /// The goal observation per env: (distance, bearing).
@@ -175,12 +204,11 @@ impl HwmAgent {
             .flat_map(|s| [s.dist, s.bearing.cos(), s.bearing.sin()])
             .collect();
         self.put(extras, "subgoal", sub.clone());
-        let low_in = self.low_input(
+        let (logits, value) = self.low_forward(
             step.h.clone(),
             tensor2(sub, rows, 3, &device_of(self)),
             local.map(|l| &l.prediction),
         );
-        let (logits, value) = self.low.forward(low_in);
         let (action, log_prob) = choose(&to_vec(logits), self.layout.num_actions, rng);
         HeadAct {
             acted: vec![true; rows],
@@ -194,6 +222,22 @@ impl HwmAgent {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_shield_lowers_only_forward_by_the_weighted_risk_ahead() {
+        let device = Device::flex();
+        let logits = tensor2(vec![0.5, 1.0, -1.0, 2.0, 0.0, 0.0, 0.0, 0.0], 2, 4, &device);
+        let mut risk = vec![-3.0; 16];
+        risk[0] = 0.0; // σ = 0.5 ahead in row 0
+        risk[8] = 2.0; // row 1
+        risk[9] = 10.0; // a side probe: ignored
+        let out = to_vec(shield(logits, tensor2(risk, 2, 8, &device), 4.0));
+        let s2 = 1.0 / (1.0 + (-2.0f32).exp());
+        let want = [0.5, -1.0, -1.0, 2.0, 0.0, -4.0 * s2, 0.0, 0.0];
+        for (o, w) in out.iter().zip(want) {
+            assert!((o - w).abs() < 1e-5, "{out:?}");
+        }
+    }
 
     #[test]
     fn decides_on_period_reach_block_or_loss() {
