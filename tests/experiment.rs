@@ -324,6 +324,53 @@ fn a_cell_whose_method_changed_runs_again_and_its_result_replaces_the_old_one() 
 }
 
 #[test]
+fn a_result_of_another_world_version_is_not_counted_and_runs_again_from_scratch() {
+    let tmp = common::tempdir();
+    let file = tmp.path().join("world.yaml");
+    std::fs::write(&file, tiny_experiment(&["name: ppo"], "[0]", 64, 2)).unwrap();
+    succeed(&mut run(&file, tmp.path()));
+    // A folder and a run from before the world version was recorded.
+    let cell = tmp.path().join("results/world/ppo/apartment/seed-0");
+    let mut info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cell.join("cell.json")).unwrap()).unwrap();
+    assert_eq!(info["world"], hwmrl_envs::WORLD_VERSION);
+    info.as_object_mut().unwrap().remove("world");
+    std::fs::write(cell.join("cell.json"), info.to_string()).unwrap();
+    std::fs::remove_file(tmp.path().join("runs/world/ppo/apartment/seed-0/world")).unwrap();
+
+    let why = format!(
+        "ran in world version 1, not this build's {}",
+        hwmrl_envs::WORLD_VERSION
+    );
+    let out = succeed(run(&file, tmp.path()).arg("--dry-run"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains(&why), "{stderr}");
+    let (results, docs) = (tmp.path().join("results"), tmp.path().join("docs"));
+    succeed(&mut report(&file, &results, &docs));
+    let text = std::fs::read_to_string(docs.join("world.md")).unwrap();
+    assert!(
+        text.contains(&format!("- `ppo/apartment/seed-0`: {why}")),
+        "{text}"
+    );
+    assert!(
+        text.contains("| ppo (reference) | 0/1 |"),
+        "not counted: {text}"
+    );
+
+    let out = succeed(&mut run(&file, tmp.path()));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("holds a run of another world; starting it over"),
+        "{stderr}"
+    );
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cell.join("cell.json")).unwrap()).unwrap();
+    assert_eq!(info["world"], hwmrl_envs::WORLD_VERSION);
+    assert_eq!(info["resumed"], false);
+    assert_eq!(info["env_steps_trained"], 64);
+}
+
+#[test]
 fn a_method_with_results_from_shares_the_cells_of_another_experiments_row() {
     let tmp = common::tempdir();
     let write = |name: &str, methods: &[&str], steps: u32, episodes: u32| {

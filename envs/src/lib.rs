@@ -16,6 +16,15 @@
 //! # Ok::<(), hwmrl_envs::VecEnvError>(())
 //! ```
 
+/// What the envs do for a given config. Bumped by every change that alters the episodes of some
+/// config, so that results of two versions are never mixed: an experiment's result folder
+/// records it, and a result or killed run of another version is redone, not counted.
+/// - 1: up to 2026-12-20.
+/// - 2: a yielding pedestrian (`obstacles.yield_gap` > 0) whose step would touch the robot
+///   waits instead (in 1 it stepped up to contact, so most dense-scene contacts were the
+///   pedestrians' and not the robot's).
+pub const WORLD_VERSION: u32 = 2;
+
 pub mod cartpole;
 pub mod check;
 mod env;

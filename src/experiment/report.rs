@@ -2,7 +2,7 @@
 //! result folders alone (no training, no evaluation). The text depends on nothing but the
 //! experiment file, the configs it names and the results — no paths, dates or machine names —
 //! so it regenerates byte for byte. Results of another config or protocol than their cells'
-//! today are listed as stale.
+//! today are listed as stale; so are those of another world version, which no table counts.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -99,8 +99,9 @@ pub fn markdown(
     md += &cells_table(spec, results);
     if !stale.is_empty() {
         md += "\n**Stale results**, of another config or protocol than the experiment file \
-               gives their cells today (their method changed after they ran). They are counted \
-               above until `hwmrl experiment run` replaces them:\n\n";
+               gives their cells today (their method changed after they ran), or of another \
+               world version. Those of this world are counted above until `hwmrl experiment \
+               run` replaces them; those of another world are not counted:\n\n";
         for line in stale {
             let _ = writeln!(md, "- {line}");
         }

@@ -18,6 +18,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use hwmrl_envs::WORLD_VERSION;
+
 use super::provenance::Commit;
 use super::report::preset_name;
 use super::spec::{EvalProtocol, Metric};
@@ -31,6 +33,9 @@ pub struct CellInfo {
     pub method: String,
     pub family: String,
     pub seed: u64,
+    /// The [`WORLD_VERSION`] the cell ran in (1 for folders from before it was recorded).
+    #[serde(default = "first_world")]
+    pub world: u32,
     #[serde(flatten)]
     pub commit: Commit,
     /// Training wall time of the invocation that finished the run (s).
@@ -45,6 +50,10 @@ pub struct CellInfo {
     pub env_steps_per_s: f64,
     /// Whether the run was resumed from a checkpoint of an earlier, interrupted invocation.
     pub resumed: bool,
+}
+
+fn first_world() -> u32 {
+    1
 }
 
 /// One density-sweep point.
@@ -133,6 +142,15 @@ pub fn same_config(stored: &str, config: &Experiment) -> bool {
 /// Why the result in `dir` is not one of `config` under the protocol `eval`, or `None` when it
 /// is.
 pub fn difference(dir: &Path, config: &Experiment, eval: &EvalProtocol) -> Option<String> {
+    let world = read_json(&dir.join("cell.json"))
+        .ok()
+        .and_then(|v| serde_json::from_value::<CellInfo>(v).ok())
+        .map_or(first_world(), |info| info.world);
+    if world != WORLD_VERSION {
+        return Some(format!(
+            "ran in world version {world}, not this build's {WORLD_VERSION}"
+        ));
+    }
     let stored = std::fs::read_to_string(dir.join("config.yaml")).unwrap_or_default();
     if !same_config(&stored, config) {
         return Some("was trained with another config".into());

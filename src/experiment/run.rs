@@ -10,6 +10,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
+use hwmrl_envs::WORLD_VERSION;
+
 use super::cell::{eval_cases, eval_env, Cell, EvalCase};
 use super::provenance::{self, Commit};
 use super::report::preset_name;
@@ -201,6 +203,7 @@ fn run_cell(
         method: cell.method.clone(),
         family: cell.family.clone(),
         seed: cell.seed,
+        world: WORLD_VERSION,
         commit: commit.clone(),
         train_wall_s,
         eval_wall_s,
@@ -219,18 +222,23 @@ fn run_cell(
 }
 
 /// Make the run directory ready; `true` when its checkpoint is resumed. A run of another
-/// config (the method or the overrides changed since) is started over.
+/// config (the method or the overrides changed since) or of another world version is started
+/// over.
 fn prepare_run(run_dir: &Path, config: &Experiment, config_yaml: &str) -> Result<bool, CellError> {
     let config_path = run_dir.join("config.yaml");
+    let world_path = run_dir.join("world");
     let same_config = std::fs::read_to_string(&config_path)
         .is_ok_and(|stored| results::same_config(&stored, config));
-    if checkpoint::exists(run_dir) && same_config {
+    let same_world =
+        std::fs::read_to_string(&world_path).is_ok_and(|w| w.trim() == WORLD_VERSION.to_string());
+    if checkpoint::exists(run_dir) && same_config && same_world {
         return Ok(true);
     }
     if run_dir.exists() {
-        if !same_config {
+        if !(same_config && same_world) {
+            let of = if same_config { "world" } else { "config" };
             eprintln!(
-                "{}: holds a run of another config; starting it over",
+                "{}: holds a run of another {of}; starting it over",
                 run_dir.display()
             );
         }
@@ -238,6 +246,8 @@ fn prepare_run(run_dir: &Path, config: &Experiment, config_yaml: &str) -> Result
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
     checkpoint::write_atomic(&config_path, config_yaml.as_bytes()).map_err(io(&config_path))?;
+    checkpoint::write_atomic(&world_path, WORLD_VERSION.to_string().as_bytes())
+        .map_err(io(&world_path))?;
     Ok(false)
 }
 

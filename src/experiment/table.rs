@@ -5,6 +5,8 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use hwmrl_envs::WORLD_VERSION;
+
 use super::results::{read_cell, CellResult, ResultsError, Scores};
 use super::spec::{ExperimentSpec, Metric};
 use crate::compare::welch_if_testable;
@@ -87,8 +89,10 @@ impl Collected {
                 let parent = results.join(m.folder(experiment)).join(family);
                 let mut present = Vec::new();
                 for &seed in &spec.seeds {
-                    if let Some(cell) = read_cell(&parent, seed)? {
-                        present.push(cell);
+                    // A result of another world is not comparable: the stale list names it.
+                    match read_cell(&parent, seed)? {
+                        Some(cell) if cell.info.world == WORLD_VERSION => present.push(cell),
+                        _ => {}
                     }
                 }
                 cells.insert((m.name.clone(), family.clone()), present);

@@ -365,7 +365,9 @@ impl Pedestrian {
             let closer = |o: &Disc, gap: f32| moved.gap(o) < gap && moved.gap(o) < self.disc.gap(o);
             let yields = self.yield_gap > 0.0 && closer(robot, self.yield_gap);
             if hit || yields || others.iter().any(|o| closer(o, PED_GAP)) {
-                if hit {
+                // A yielding pedestrian waits where it is rather than step into the robot too,
+                // so that every contact is the robot's own move.
+                if hit && self.yield_gap == 0.0 {
                     self.disc.pos = pos;
                     blocked = true;
                 }
@@ -521,6 +523,23 @@ mod tests {
         let waited = gaps.iter().filter(|&&g| g == closest).count();
         assert_eq!(waited, PATIENCE + 1, "waited, then walked away: {gaps:?}");
         assert!(gaps[10] > closest + 0.2, "walked away: {gaps:?}");
+    }
+
+    #[test]
+    fn a_yielding_pedestrian_whose_step_would_touch_the_robot_waits() {
+        // Steps of 0.25 m towards the robot from wherever the walk starts: some start puts
+        // the pedestrian less than a step but more than its gap away (world version 1 let it
+        // step into the robot from there).
+        let grid = open_floor();
+        for start in [0.0, 0.05, 0.12, 0.2] {
+            let (_, robot) = walker_towards_robot();
+            let mut ped = line_walker(Vec2::new(start, 0.0), Vec2::new(4.0, 0.0), 1.0, 0.25);
+            ped.yield_gap = 0.1;
+            for _ in 0..12 {
+                assert!(!ped.step(0.25, &robot, &[], &grid), "from {start}: touched");
+                assert!(ped.disc.gap(&robot) >= 0.1 - 1e-5, "from {start}");
+            }
+        }
     }
 
     /// Every leg of every route planned at spawn, as before routes were planned lazily.
