@@ -23,6 +23,9 @@ methods:
   # the full model's 0.530 (3 seeds), and a validation curve of 0.584 against 0.42-0.46.
   - name: cons0
     config: configs/ablations/no_cons.yaml
+  # cons0 with the risk shield at weight 2, trained with it (`--only 'cons0_shield/*'`).
+  - name: cons0_shield
+    config: configs/dev/hwm_cons0_shield.yaml
 reference: high_ent0
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).

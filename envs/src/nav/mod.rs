@@ -21,8 +21,8 @@
 //! Info: `semantic` `[H,W]` u8 of the observation the action was taken from ([`scene::Category`] ids: 0 void, 1 floor, 2 wall, 3 ceiling,
 //! 4 door, 5 person, 6 bed, 7 chair, 8 table, 9 sofa, 10 cabinet, 11 plant, 12 toilet, 13 tv,
 //! 14 sink, 15 shelf, 16 counter, 17 refrigerator, 18 bathtub, 19 pillar, 20 clutter),
-//! `contact_moving` `[1]` (the robot's move was stopped by a pedestrian, a pedestrian was stopped
-//! by the robot, or a surface gap <= `contact_distance`), `contact_static` `[1]` (the forward move
+//! `contact_moving` `[1]` (the robot's move was stopped by a pedestrian, a pedestrian that does
+//! not yield was stopped by the robot, or a surface gap <= `contact_distance`), `contact_static` `[1]` (the forward move
 //! hit static geometry; with sliding the robot may still have moved), `d_obs` `[1]` (surface gap
 //! to the nearest pedestrian, capped at `sensing_range`), `reach` `[8]` (target `k` lies
 //! `reach_distance` away at `45°·k` counter-clockwise from the heading: 0 ahead, 2 left, 4
