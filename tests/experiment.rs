@@ -345,6 +345,13 @@ fn a_result_of_another_world_version_is_not_counted_and_runs_again_from_scratch(
     let out = succeed(run(&file, tmp.path()).arg("--dry-run"));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains(&why), "{stderr}");
+    // A row sharing it is not refused: the cell is only stale, and runs again for both.
+    let shared = tmp.path().join("shared.yaml");
+    let methods = &["name: again, results_from: world/ppo"];
+    std::fs::write(&shared, tiny_experiment(methods, "[0]", 64, 2)).unwrap();
+    let out = succeed(run(&shared, tmp.path()).arg("--dry-run"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains(&why), "{stderr}");
     let (results, docs) = (tmp.path().join("results"), tmp.path().join("docs"));
     succeed(&mut report(&file, &results, &docs));
     let text = std::fs::read_to_string(docs.join("world.md")).unwrap();

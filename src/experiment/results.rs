@@ -56,6 +56,14 @@ fn first_world() -> u32 {
     1
 }
 
+/// The world version the result in `dir` ran in.
+pub fn world_of(dir: &Path) -> u32 {
+    read_json(&dir.join("cell.json"))
+        .ok()
+        .and_then(|v| serde_json::from_value::<CellInfo>(v).ok())
+        .map_or(first_world(), |info| info.world)
+}
+
 /// One density-sweep point.
 #[derive(Clone, Debug, Serialize)]
 pub struct SweepPoint<E> {
@@ -142,10 +150,7 @@ pub fn same_config(stored: &str, config: &Experiment) -> bool {
 /// Why the result in `dir` is not one of `config` under the protocol `eval`, or `None` when it
 /// is.
 pub fn difference(dir: &Path, config: &Experiment, eval: &EvalProtocol) -> Option<String> {
-    let world = read_json(&dir.join("cell.json"))
-        .ok()
-        .and_then(|v| serde_json::from_value::<CellInfo>(v).ok())
-        .map_or(first_world(), |info| info.world);
+    let world = world_of(dir);
     if world != WORLD_VERSION {
         return Some(format!(
             "ran in world version {world}, not this build's {WORLD_VERSION}"

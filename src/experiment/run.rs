@@ -144,7 +144,13 @@ pub fn check_shared(spec: &LoadedSpec, cells: &[Cell], results: &Path) -> Result
         let Some(from) = &m.results_from else {
             continue;
         };
-        for cell in cells.iter().filter(|c| c.method == m.name) {
+        // A result of another world is only stale: `run` redoes it for both rows.
+        let this_world = |c: &&Cell| results::world_of(&c.dir(results)) == WORLD_VERSION;
+        for cell in cells
+            .iter()
+            .filter(|c| c.method == m.name)
+            .filter(this_world)
+        {
             if let Some(why) = cell.stale_result(results, &spec.spec().eval) {
                 let dir = cell.dir(results);
                 return Err(spec.error(
