@@ -104,6 +104,7 @@ agent:
   blocked_below: 0.2
   prune_candidates: false
   low_reads_local_state: false
+  risk_shield: 0.0
   goal_bias: 0.0
   adapt: surprise
   alpha0: 1.0
