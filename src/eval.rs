@@ -9,7 +9,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
-use hwmrl_envs::{Action, Actions, VecEnv};
+use hwmrl_envs::{Action, VecEnv};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -234,10 +234,11 @@ pub fn play<A: Agent>(
         let records = trace.is_some().then(|| memory.trace());
         venv.step(&act.env_actions)?;
         if let (Some(file), Some(records)) = (trace.as_mut(), records) {
+            let events = scalar_info(&venv);
             for (e, record) in records.into_iter().enumerate() {
                 if counts[e] < targets[e] {
                     let mut line = trace_line(e, counts[e], steps[e], record);
-                    add_outcome(&mut line, &act.env_actions, &venv, e);
+                    add_outcome(&mut line, act.env_actions.get(e), &events, e);
                     file.write(&line)?;
                 }
             }
@@ -266,25 +267,37 @@ pub fn play<A: Agent>(
     Ok((returns, lengths, metrics))
 }
 
-/// What env `e`'s step did, added to its trace line: the action it took and its scalar info
-/// (e.g. the navigation world's `contact_moving`, `d_obs`), so a trace says which decision
-/// led to which event.
-fn add_outcome(line: &mut serde_json::Value, actions: &Actions, venv: &VecEnv, e: usize) {
+/// The last step's info fields of one value per env (e.g. the navigation world's
+/// `contact_moving`, `d_obs`): name and the value of every env.
+fn scalar_info(venv: &VecEnv) -> Vec<(&str, Vec<f32>)> {
+    let info = venv.info();
+    venv.info_space()
+        .fields
+        .iter()
+        .zip(&info.fields)
+        .filter(|(spec, _)| spec.len() == 1)
+        .map(|(spec, values)| (spec.name.as_str(), values.to_f32()))
+        .collect()
+}
+
+/// What env `e`'s step did, added to its trace line: the action it took and its
+/// [`scalar_info`], so a trace says which decision led to which event.
+fn add_outcome(
+    line: &mut serde_json::Value,
+    action: Action,
+    events: &[(&str, Vec<f32>)],
+    e: usize,
+) {
     let Some(line) = line.as_object_mut() else {
         return;
     };
-    let action = match actions.get(e) {
+    let action = match action {
         Action::Discrete(a) => serde_json::json!(a),
         Action::Continuous(x) => serde_json::json!(x),
     };
     line.insert("action".into(), action);
-    let info = venv.info();
-    for (i, spec) in venv.info_space().fields.iter().enumerate() {
-        if spec.len() == 1 {
-            if let Some(&v) = info.fields[i].to_f32().get(e) {
-                line.insert(spec.name.clone(), serde_json::json!(v));
-            }
-        }
+    for (name, values) in events {
+        line.insert(name.to_string(), serde_json::json!(values[e]));
     }
 }
 

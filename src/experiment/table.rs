@@ -90,10 +90,8 @@ impl Collected {
                 let mut present = Vec::new();
                 for &seed in &spec.seeds {
                     // A result of another world is not comparable: the stale list names it.
-                    match read_cell(&parent, seed)? {
-                        Some(cell) if cell.info.world == WORLD_VERSION => present.push(cell),
-                        _ => {}
-                    }
+                    let cell = read_cell(&parent, seed)?;
+                    present.extend(cell.filter(|c| c.info.world == WORLD_VERSION));
                 }
                 cells.insert((m.name.clone(), family.clone()), present);
             }
