@@ -3,8 +3,9 @@
 //! The GRU is stepped by hand (not `burn::nn::Gru`) because the hidden state must be reset
 //! inside a sequence wherever an episode starts, exactly as it was during the rollout.
 
-use crate::activation::{sigmoid, tanh};
+use crate::activation::Nonlinearity;
 use crate::dense::dense_layer;
+use crate::gru_gates::gru_gates;
 use burn::nn::Linear;
 use burn::prelude::*;
 use hwmrl_envs::{DType, FieldSpec, ObsBatch, ObsSpace};
@@ -75,13 +76,18 @@ impl GruCell {
     }
 
     pub fn forward(&self, x: Tensor<2>, h: Tensor<2>) -> Tensor<2> {
-        let s = self.size;
-        let gi = self.input.forward(x);
-        let gh = self.hidden.forward(h.clone());
-        let r = sigmoid(gi.clone().narrow(1, 0, s) + gh.clone().narrow(1, 0, s));
-        let z = sigmoid(gi.clone().narrow(1, s, s) + gh.clone().narrow(1, s, s));
-        let n = tanh(gi.narrow(1, 2 * s, s) + r * gh.narrow(1, 2 * s, s));
-        (z.clone().neg() + 1.0) * n + z * h
+        self.step(self.project(x), h)
+    }
+
+    /// The input's share of the gates, x·W_i + b_i: for a whole sequence at once.
+    fn project(&self, x: Tensor<2>) -> Tensor<2> {
+        dense_layer(&self.input, x, Nonlinearity::Identity)
+    }
+
+    /// One step from the input's projection `gi`.
+    fn step(&self, gi: Tensor<2>, h: Tensor<2>) -> Tensor<2> {
+        let gh = dense_layer(&self.hidden, h.clone(), Nonlinearity::Identity);
+        gru_gates(gi, gh, h)
     }
 
     /// Run over a time-major sequence `x` [seq_len * batch, d_in] from `h0` [batch, size],
@@ -96,14 +102,15 @@ impl GruCell {
         batch: usize,
     ) -> Tensor<2> {
         let device = x.device();
+        let gi = self.project(x);
+        let keep = (mask_tensor(starts, &device).neg() + 1.0).unsqueeze_dim::<2>(1);
         let mut h = h0;
         let mut outs = Vec::with_capacity(seq_len);
         for t in 0..seq_len {
-            if t > 0 {
-                let keep = mask_tensor(&starts[t * batch..(t + 1) * batch], &device).neg() + 1.0;
-                h = h * keep.unsqueeze_dim::<2>(1);
+            if t > 0 && starts[t * batch..(t + 1) * batch].contains(&true) {
+                h = h * keep.clone().narrow(0, t * batch, batch);
             }
-            h = self.forward(x.clone().narrow(0, t * batch, batch), h);
+            h = self.step(gi.clone().narrow(0, t * batch, batch), h);
             outs.push(h.clone());
         }
         Tensor::cat(outs, 0)

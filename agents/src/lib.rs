@@ -11,6 +11,7 @@ pub mod dense;
 pub mod distribution;
 pub mod encoder;
 pub mod gru;
+pub mod gru_gates;
 pub mod hwm;
 pub mod init;
 pub mod mapping;
