@@ -20,7 +20,16 @@ agent:
   # dipped to episodes of 1-8 steps around 40k on 6 of seeds 0-9, single_wm on 7. At 0.005 they
   # last ~200 steps and no ppo_nav seed dips (docs/measurements-2026-12.md, collapse check).
   action_prior: [0.005, 0.345, 0.325, 0.325]
-loss_weights: {sem: 0.1, reach: 0.5, risk: 0.5, cons: 0.1, latent: 0.1}
+  # The low level's forward logit minus 2 × σ(r̂) of the local model's probe ahead (the paper's
+  # low-level motion "modulated by the predicted local risk"). Validation split, seeds 0-1, with
+  # λ4 = 0 both: SR static 0.853 / mild 0.847 / dense 0.730 against 0.782 / 0.798 / 0.692
+  # without, CR mild 0.133 / dense 0.195 against 0.170 / 0.247 (configs/experiments/hwm_dev.yaml).
+  risk_shield: 2.0
+# λ4 = 0: with this project's L_cons (agents/src/hwm/consistency.rs; the paper gives no form)
+# at 0.1 the low level turned in place towards sub-goals: test dense SR 0.530 ± 0.100 over 3
+# seeds against 0.795 at λ4 = 0 (world version 1, docs/measurements-2026-12.md).
+# configs/ablations/with_cons.yaml puts it back.
+loss_weights: {sem: 0.1, reach: 0.5, risk: 0.5, cons: 0.0, latent: 0.1}
 # No entropy bonus on the high level: at the shared ent_coef 0.03 its entropy over up to 23
 # candidates stayed at 1.0-1.9 nats, and its validation dense SR was 0.25 against 0.46 without
 # (configs/experiments/hwm_dev.yaml, docs/measurements-2026-12.md). Configs for agents without

@@ -3,5 +3,6 @@
 include: ../hwm_nav.yaml
 # Only the local model reads the target labels; computing them costs env time.
 env: {nav: {target_rings: []}}
-agent: {local_model: false}
+# The risk shield reads the local model's r̂, so it goes too.
+agent: {local_model: false, risk_shield: 0.0}
 loss_weights: {reach: null, risk: null, latent: null}

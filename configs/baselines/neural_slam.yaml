@@ -8,6 +8,7 @@ agent:
   name: neural_slam
   encoder: {backbone: small_cnn, hidden: 128}
   action_prior: [0.005, 0.345, 0.325, 0.325]
+  risk_shield: null  # hwm's: it reads hwm's local model
   map: {cell: 0.1, margin: 4.0, unknown_cost: 1.5, clearance: 0.05, soft_band: 0.15}
   mapper_hidden: 256
   global_every: 25

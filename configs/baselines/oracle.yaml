@@ -11,6 +11,7 @@ agent:
   name: oracle
   encoder: null       # hwm's, which this agent has not
   action_prior: null  # the same: a planner has no policy layer
+  risk_shield: null   # hwm's: it reads hwm's local model
   horizon: 4
   margin: 0.1
   ped_range: 3.0

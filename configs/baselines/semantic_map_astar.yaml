@@ -8,6 +8,7 @@ agent:
   name: semantic_map_astar
   encoder: null       # hwm's, which this agent has not
   action_prior: null  # the same: a planner has no policy layer
+  risk_shield: null   # hwm's: it reads hwm's local model
   map: {cell: 0.1, margin: 4.0, unknown_cost: 1.5, clearance: 0.05, soft_band: 0.15}
   head_hidden: 64
 loss_weights: null

@@ -8,5 +8,6 @@ env: {nav: {target_rings: []}}
 agent:
   name: single_wm
   encoder: {backbone: small_cnn, hidden: 128}
+  risk_shield: null  # hwm's: it reads hwm's local model
 loss_weights: {cons: null}
 trainer: {head_ent_coef: null}  # hwm_nav.yaml's is for the high level

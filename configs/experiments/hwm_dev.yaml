@@ -19,14 +19,21 @@ methods:
   # The low level also reads the local model's state (`--only 'low_local/*'`).
   - name: low_local
     config: configs/dev/hwm_low_local.yaml
-  # λ4 = 0 (table2's no_cons ablation): its seed 0 on the test split had dense SR 0.795 against
-  # the full model's 0.530 (3 seeds), and a validation curve of 0.584 against 0.42-0.46.
+  # λ4 = 0 (then table2's no_cons ablation; in world version 1 its seed 0 on the test split
+  # had dense SR 0.795 against the full model's 0.530 over 3 seeds), without the risk shield.
   - name: cons0
-    config: configs/ablations/no_cons.yaml
-  # cons0 with the risk shield at weight 2, trained with it (`--only 'cons0_shield/*'`).
+    config: configs/dev/hwm_cons0.yaml
+  # cons0 with the risk shield at weight 2, trained with it: better than cons0 on seeds 0-1 and
+  # since then configs/hwm_nav.yaml itself.
   - name: cons0_shield
-    config: configs/dev/hwm_cons0_shield.yaml
-reference: high_ent0
+    config: configs/hwm_nav.yaml
+  # The end-to-end baseline on the same validation episodes, the arm every variant must beat.
+  # Its training is table1's (same config, seed and `set`): copying a finished
+  # runs/table1/ppo_e2e/apartment/seed-S to runs/hwm_dev/ppo_e2e/apartment/seed-S makes the
+  # runner evaluate it here instead of training it again.
+  - name: ppo_e2e
+    config: configs/ppo_nav.yaml
+reference: ppo_e2e
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).
 set: {validation.every_steps: 150000, validation.episodes: 100}

@@ -20,9 +20,10 @@ methods:
   - name: no_safety
     config: configs/ablations/no_safety.yaml
     paper: {apartment: {sr: {mean: 0.731, sd: 0.025}, spl: {mean: 0.540, sd: 0.026}, cr: {mean: 0.223, sd: 0.029}}}
-  - name: no_cons
-    config: configs/ablations/no_cons.yaml
-    paper: {apartment: {sr: {mean: 0.738, sd: 0.024}, spl: {mean: 0.545, sd: 0.025}, cr: {mean: 0.211, sd: 0.027}}}
+  # The paper's "w/o Hierarchical Consistency Loss" (SR 0.738 ± 0.024, SPL 0.545 ± 0.025, CR
+  # 0.211 ± 0.027) turned around: our full model trains without L_cons, this row with it.
+  - name: with_cons
+    config: configs/ablations/with_cons.yaml
 reference: full
 seeds: [0, 1, 2, 3, 4]
 # Validation SR during training (Fig. 2): 100 greedy validation-split episodes of the dense

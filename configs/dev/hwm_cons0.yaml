@@ -1,0 +1,4 @@
+# hwm_nav.yaml without the risk shield (λ4 = 0 as there): the arm the shield was compared
+# with (configs/experiments/hwm_dev.yaml).
+include: ../hwm_nav.yaml
+agent: {risk_shield: 0.0}
