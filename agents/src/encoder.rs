@@ -368,6 +368,7 @@ mod tests {
     /// ResNet-18's strides: the stem and max-pool bring 128² to 32², stage 2 to 16².
     #[test]
     fn the_resnet_trunk_ends_at_an_eighth_of_the_input() {
+        let _rng = crate::init::unseeded_draws();
         let device = Device::flex();
         let (cnn, flat) = Cnn::new(Backbone::Resnet18Trunc, 128, 128, &device);
         assert_eq!(flat, 128 * 16 * 16);

@@ -77,6 +77,15 @@ pub fn thin_orthogonal(rows: usize, cols: usize, gain: f64, device: &Device) -> 
 /// otherwise interleave.
 static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// burn's generator to the caller alone, as [`seeded`] holds it: a test that draws parameters
+/// outside `seeded` takes it, or a seeded draw in a test beside it may differ.
+#[cfg(test)]
+pub(crate) fn unseeded_draws() -> std::sync::MutexGuard<'static, ()> {
+    SEEDED
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 /// Build a module whose random initialisation depends on `seed` alone: under a process-wide
 /// lock, seed the backend, build, and draw every parameter in the module's field order (burn
 /// draws lazily, on first use, which would otherwise happen later and outside the lock).

@@ -65,6 +65,7 @@ mod tests {
 
     #[test]
     fn an_untrained_policy_draws_with_the_prior() {
+        let _rng = crate::init::unseeded_draws();
         let device = Device::flex();
         let prior = ActionPrior(vec![0.02, 0.5, 0.24, 0.24]);
         let layer = prior.apply(linear(8, 4, POLICY_GAIN, &device));
