@@ -44,6 +44,12 @@ pub fn tanh_scalar(x: f32) -> f32 {
     x * p / q
 }
 
+/// σ(x) = (1 + tanh(x/2)) / 2 of one value, with [`tanh_scalar`].
+#[inline(always)]
+pub fn sigmoid_scalar(x: f32) -> f32 {
+    0.5 * tanh_scalar(0.5 * x) + 0.5
+}
+
 /// `f()`, compiled for AVX2 (twice SSE2's width) where the CPU has it: loops over slices in `f`
 /// vectorise to the wider registers; the operations are the same, so are the results.
 #[inline(always)]
@@ -75,7 +81,7 @@ impl Nonlinearity {
         match self {
             Nonlinearity::Identity => {}
             Nonlinearity::Tanh => map(z, tanh_scalar),
-            Nonlinearity::Sigmoid => map(z, |x| 0.5 * tanh_scalar(0.5 * x) + 0.5),
+            Nonlinearity::Sigmoid => map(z, sigmoid_scalar),
             Nonlinearity::Relu => map(z, |x| x.max(0.0)),
         }
     }

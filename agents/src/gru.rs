@@ -103,12 +103,14 @@ impl GruCell {
     ) -> Tensor<2> {
         let device = x.device();
         let gi = self.project(x);
-        let keep = (mask_tensor(starts, &device).neg() + 1.0).unsqueeze_dim::<2>(1);
         let mut h = h0;
         let mut outs = Vec::with_capacity(seq_len);
         for t in 0..seq_len {
-            if t > 0 && starts[t * batch..(t + 1) * batch].contains(&true) {
-                h = h * keep.clone().narrow(0, t * batch, batch);
+            let step_starts = &starts[t * batch..(t + 1) * batch];
+            // Zeroing by a mask of ones would change nothing: only steps with a start pay for it.
+            if t > 0 && step_starts.contains(&true) {
+                let keep = mask_tensor(step_starts, &device).neg() + 1.0;
+                h = h * keep.unsqueeze_dim::<2>(1);
             }
             h = self.step(gi.clone().narrow(0, t * batch, batch), h);
             outs.push(h.clone());

@@ -20,7 +20,7 @@ use burn::backend::{backend_extension, Backend, Dispatch, Flex};
 use burn::prelude::*;
 use burn::tensor::DType;
 
-use crate::activation::{sigmoid, tanh, tanh_scalar};
+use crate::activation::{sigmoid, sigmoid_scalar, tanh, tanh_scalar};
 
 #[backend_extension(Flex, Autodiff)]
 pub trait GruGatesOps: Backend {
@@ -30,11 +30,6 @@ pub trait GruGatesOps: Backend {
         gh: FloatTensor<Self>,
         h: FloatTensor<Self>,
     ) -> FloatTensor<Self>;
-}
-
-#[inline(always)]
-fn sigmoid_scalar(x: f32) -> f32 {
-    0.5 * tanh_scalar(0.5 * x) + 0.5
 }
 
 /// One row's gates at column k: (r, z, n).
