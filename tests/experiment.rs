@@ -503,18 +503,21 @@ fn the_fixture_report_says_how_the_episodes_went_where_the_evaluations_record_it
     // Apartment dense (mean_length, path_length, contacts): hwm (150, 5, 2), (160, 4, 2),
     // (170, 6, 3) → contact steps per metre 0.4, 0.5, 0.5; ppo (120, 6, 6), (130, 8, 4) → 1.0,
     // 0.5. Welch's p of ppo's lengths against hwm's: t = −35/√(50/2 + 100/3) = −4.583 on
-    // 2.88 dof, p = 0.021. The static evaluations record none, so static has no such table.
+    // 2.88 dof, p = 0.021. STOPs away from the goal are the SRs / 10 (Welch's t is the same, so
+    // p 0.092 as for SR); timeouts hwm 0.230, 0.186, 0.142 → 0.186 ± 0.044, CI 4.303 · 0.044/√3
+    // = 0.109; ppo's evaluations do not record them. The static evaluations record none, so
+    // static has no such table.
     let text = std::fs::read_to_string(fixture().join("expected/fixture.md")).unwrap();
     let apartment = text.split("## hm3d").next().unwrap();
     let (dense, stat) = apartment.split_once("### static").unwrap();
-    let header = "| method | seeds | episode length (steps) | walked (m) | contact steps / m |";
+    let header = "| method | seeds | episode length (steps) | walked (m) | contact steps / m | STOP away from goal | timed out |";
     assert!(dense.contains(header), "{dense}");
     assert!(
-        dense.contains("| hwm (reference) | 3/3 | 160.0 ± 10.0 [±24.8] | 5.00 ± 1.00 [±2.48] | 0.467 ± 0.058 [±0.143] |"),
+        dense.contains("| hwm (reference) | 3/3 | 160.0 ± 10.0 [±24.8] | 5.00 ± 1.00 [±2.48] | 0.467 ± 0.058 [±0.143] | 0.074 ± 0.004 [±0.010] | 0.186 ± 0.044 [±0.109] |"),
         "{dense}"
     );
     assert!(
-        dense.contains("| ppo_e2e | 2/3 | 125.0 ± 7.1 [±63.5, p 0.021] | 7.00 ± 1.41 [±12.71, p 0.248] | 0.750 ± 0.354 [±3.177, p 0.458] |"),
+        dense.contains("| ppo_e2e | 2/3 | 125.0 ± 7.1 [±63.5, p 0.021] | 7.00 ± 1.41 [±12.71, p 0.248] | 0.750 ± 0.354 [±3.177, p 0.458] | 0.063 ± 0.004 [±0.038, p 0.092] | – |"),
         "{dense}"
     );
     assert!(!stat.contains(header), "{stat}");

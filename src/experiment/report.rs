@@ -168,7 +168,8 @@ fn protocol(name: &str, spec: &ExperimentSpec) -> String {
          weighted by path length, CR: share of episodes with a contact with a pedestrian. The \
          paper's columns are its Table numbers (mean ± SD, N = 5) where the file gives them. \
          Below a scenario's table, where its evaluations record them: the mean episode length, \
-         the metres walked and the steps in contact with a pedestrian per metre walked, since a \
+         the metres walked, the steps in contact with a pedestrian per metre walked and the \
+         shares of episodes ended by a STOP away from the goal and by the time limit, since a \
          policy that stops early or turns in place has a low CR too.\n",
         spec.reference()
     );

@@ -188,8 +188,8 @@ pub struct Scores {
 }
 
 /// How an evaluation's episodes went (`eval --json`'s `mean_length` and its `metrics`'
-/// `path_length` and `contacts`): what tells a policy that reaches its goals from one that
-/// stops early or turns in place, which has a low CR too.
+/// `path_length`, `contacts`, `failed_stop` and `timeout`): what tells a policy that reaches
+/// its goals from one that stops early or turns in place, which has a low CR too.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Episodes {
     /// Mean episode length (steps).
@@ -198,6 +198,10 @@ pub struct Episodes {
     pub walked: f64,
     /// Mean steps in contact with a pedestrian per episode.
     pub contacts: f64,
+    /// Shares of episodes ended by a STOP away from the goal and by the time limit (`None` in
+    /// evaluations from before the env recorded them).
+    pub failed_stop: Option<f64>,
+    pub timeout: Option<f64>,
 }
 
 impl Episodes {
@@ -213,6 +217,8 @@ impl Episodes {
             length: eval.get("mean_length")?.as_f64()?,
             walked: metric("path_length")?,
             contacts: metric("contacts")?,
+            failed_stop: metric("failed_stop"),
+            timeout: metric("timeout"),
         })
     }
 }

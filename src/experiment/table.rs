@@ -26,6 +26,8 @@ pub enum Measure {
     Length,
     Walked,
     ContactsPerMetre,
+    FailedStop,
+    Timeout,
 }
 
 impl From<Metric> for Measure {
@@ -36,8 +38,13 @@ impl From<Metric> for Measure {
 
 impl Measure {
     /// How the episodes went, in the order of the report's columns.
-    pub const EPISODES: [Measure; 3] =
-        [Measure::Length, Measure::Walked, Measure::ContactsPerMetre];
+    pub const EPISODES: [Measure; 5] = [
+        Measure::Length,
+        Measure::Walked,
+        Measure::ContactsPerMetre,
+        Measure::FailedStop,
+        Measure::Timeout,
+    ];
 
     /// Its value in one evaluation; `None` where the evaluation does not say.
     pub fn of(self, s: &Scores) -> Option<f64> {
@@ -46,13 +53,18 @@ impl Measure {
             Measure::Length => s.episodes.map(|e| e.length),
             Measure::Walked => s.episodes.map(|e| e.walked),
             Measure::ContactsPerMetre => s.episodes.and_then(|e| e.contacts_per_metre()),
+            Measure::FailedStop => s.episodes.and_then(|e| e.failed_stop),
+            Measure::Timeout => s.episodes.and_then(|e| e.timeout),
         }
     }
 
     /// Decimals in a table: rates to the thousandth, steps to the tenth, metres to the cm.
     pub fn decimals(self) -> usize {
         match self {
-            Measure::Metric(_) | Measure::ContactsPerMetre => 3,
+            Measure::Metric(_)
+            | Measure::ContactsPerMetre
+            | Measure::FailedStop
+            | Measure::Timeout => 3,
             Measure::Length => 1,
             Measure::Walked => 2,
         }
@@ -64,6 +76,8 @@ impl Measure {
             Measure::Length => "episode length (steps)",
             Measure::Walked => "walked (m)",
             Measure::ContactsPerMetre => "contact steps / m",
+            Measure::FailedStop => "STOP away from goal",
+            Measure::Timeout => "timed out",
         }
     }
 }

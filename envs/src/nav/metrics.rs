@@ -1,4 +1,5 @@
-//! Episode metrics: success, SPL (habitat-lab), collision, contacts, PSC, geodesic, path length.
+//! Episode metrics: success, SPL (habitat-lab), collision, contacts, PSC, geodesic, path length,
+//! and how a failed episode ended (a STOP away from the goal, or the time limit).
 
 use crate::Metric;
 
@@ -7,6 +8,8 @@ use crate::Metric;
 pub struct EpisodeStats {
     pub steps: usize,
     pub success: bool,
+    /// STOP ended the episode (else the time limit did, or it is still running).
+    pub stopped: bool,
     pub moving_contacts: usize,
     pub static_contacts: usize,
     /// Steps with no moving obstacle within the personal-space radius.
@@ -60,6 +63,8 @@ impl EpisodeStats {
             ("psc", psc),
             ("geodesic", self.geodesic as f64),
             ("path_length", self.path_length as f64),
+            ("failed_stop", (self.stopped && !self.success) as u8 as f64),
+            ("timeout", !self.stopped as u8 as f64),
         ]
     }
 }
@@ -88,5 +93,16 @@ mod tests {
         assert_eq!(get("collision"), 1.0);
         assert_eq!(get("contacts"), 1.0);
         assert!((get("psc") - 16.0 / 17.0).abs() < 1e-12);
+        // How it ended: the time limit (not stopped), a STOP at the goal, a STOP away from it.
+        let ending = |s: &EpisodeStats| {
+            let m = s.metrics();
+            let get = |k: &str| m.iter().find(|(n, _)| *n == k).unwrap().1;
+            (get("failed_stop"), get("timeout"))
+        };
+        assert_eq!(ending(&s), (0.0, 1.0));
+        s.stopped = true;
+        assert_eq!(ending(&s), (0.0, 0.0));
+        s.success = false;
+        assert_eq!(ending(&s), (1.0, 0.0));
     }
 }

@@ -696,6 +696,7 @@ impl Env for NavEnv {
             cfg.psc_radius,
         );
         ep.stats.success = success;
+        ep.stats.stopped = terminated;
         ep.trajectory.push(ep.pos);
 
         for (i, f) in info.fields.iter_mut().enumerate() {
