@@ -12,7 +12,8 @@ the last goal distance. Prints a summary (and with --episodes one line per faile
 """
 import argparse
 import collections
-import json
+
+from nav_failures import episodes
 
 
 def main():
@@ -21,14 +22,7 @@ def main():
     ap.add_argument("--max-steps", type=int, default=500)
     ap.add_argument("--episodes", action="store_true")
     a = ap.parse_args()
-    eps = collections.OrderedDict()
-    with open(a.trace) as f:
-        for line in f:
-            try:
-                r = json.loads(line)
-            except json.JSONDecodeError:  # a trace still being written ends mid-line
-                continue
-            eps.setdefault((r["env"], r["episode"]), []).append(r)
+    eps = episodes(a.trace)
     kinds = collections.Counter()
     rows = []
     for key, rs in eps.items():

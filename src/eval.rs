@@ -231,7 +231,12 @@ pub fn play<A: Agent>(
             EvalPolicy::Sample => ActMode::Sample(&mut rng),
         };
         let act = agent.act(venv.obs(), &starts, &mut memory, mode);
-        let records = trace.is_some().then(|| memory.trace());
+        // Agents without a record of their own (`ppo_e2e`) still trace each step's outcome.
+        let records = trace.is_some().then(|| {
+            let mut records = memory.trace();
+            records.resize(n, serde_json::Value::Null);
+            records
+        });
         venv.step(&act.env_actions)?;
         if let (Some(file), Some(records)) = (trace.as_mut(), records) {
             let events = scalar_info(&venv);

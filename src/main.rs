@@ -131,7 +131,8 @@ enum Command {
         /// Override keys of the run's env for evaluation, e.g. `--set env.num_envs=4`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
-        /// Write every step's agent record (sub-goal, parts of S, r̂, q̂, …) to this JSONL file.
+        /// Write a JSONL line per step: the action, the step's events and the agent's record (sub-goal,
+        /// parts of S, r̂, q̂, … for `hwm`; agents without one log only the action and events).
         #[arg(long)]
         trace: Option<PathBuf>,
         /// Sample actions from the policy instead of taking the most probable ones.

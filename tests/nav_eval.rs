@@ -96,20 +96,17 @@ fn validation_logs_val_metrics_and_leaves_training_unchanged() {
     );
 }
 
-#[test]
-fn eval_writes_one_trace_line_per_step_of_every_counted_episode() {
-    let tmp = common::tempdir();
-    let run = tmp.path().join("hwm");
-    train_tiny("configs/hwm_nav.yaml", &run);
-    let trace = tmp.path().join("trace.jsonl");
-    let report: serde_json::Value = serde_json::from_str(&hwmrl(&[
+/// `eval --json --trace TRACE` of `run` on dense episodes of at most 40 steps, with `more`
+/// arguments: the report and the trace's lines.
+fn eval_traced(
+    run: &Path,
+    trace: &Path,
+    more: &[&str],
+) -> (serde_json::Value, Vec<serde_json::Value>) {
+    let mut args = vec![
         "eval",
         "--run-dir",
         run.to_str().unwrap(),
-        "--episodes",
-        "3",
-        "--split",
-        "test",
         "--scenario",
         "dense",
         "--set",
@@ -117,13 +114,24 @@ fn eval_writes_one_trace_line_per_step_of_every_counted_episode() {
         "--trace",
         trace.to_str().unwrap(),
         "--json",
-    ]))
-    .unwrap();
-    let text = std::fs::read_to_string(&trace).unwrap();
-    let lines: Vec<serde_json::Value> = text
+    ];
+    args.extend(more);
+    let report = serde_json::from_str(&hwmrl(&args)).unwrap();
+    let lines = std::fs::read_to_string(trace)
+        .unwrap()
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
+    (report, lines)
+}
+
+#[test]
+fn eval_writes_one_trace_line_per_step_of_every_counted_episode() {
+    let tmp = common::tempdir();
+    let run = tmp.path().join("hwm");
+    train_tiny("configs/hwm_nav.yaml", &run);
+    let trace = tmp.path().join("trace.jsonl");
+    let (report, lines) = eval_traced(&run, &trace, &["--episodes", "3", "--split", "test"]);
     let (episodes, mean_length) = (
         report["episodes"].as_u64().unwrap() as f64,
         report["mean_length"].as_f64().unwrap(),
@@ -179,6 +187,21 @@ fn eval_writes_one_trace_line_per_step_of_every_counted_episode() {
     assert_eq!(a["policy"], "sample");
     assert_eq!(a["summary"], b["summary"]);
     assert_ne!(a["summary"], eval("5", false)["summary"]);
+}
+
+#[test]
+fn eval_traces_the_actions_and_events_of_an_agent_without_a_record() {
+    let tmp = common::tempdir();
+    let run = tmp.path().join("ppo");
+    train_tiny("configs/ppo_nav.yaml", &run);
+    let (report, lines) = eval_traced(&run, &tmp.path().join("trace.jsonl"), &["--episodes", "2"]);
+    let steps = report["episodes"].as_f64().unwrap() * report["mean_length"].as_f64().unwrap();
+    assert_eq!(lines.len() as f64, steps);
+    for l in &lines {
+        assert!(l["action"].as_u64().unwrap() < 4, "{l}");
+        assert!(l["geo_dist"].as_f64().is_some(), "{l}");
+        assert!(l.get("q_h").is_none(), "{l}");
+    }
 }
 
 #[test]
