@@ -6,6 +6,10 @@ use rand::Rng;
 
 use crate::tensor::int_tensor;
 
+/// The logit of an action a policy may not take here (a padded or non-candidate node, a gated
+/// STOP): its probability underflows to 0 and its entropy term is 0, not NaN.
+pub const MASKED: f32 = -1e9;
+
 /// Log-probabilities of `actions` and the entropy, for `logits` [rows, n].
 pub fn log_prob_entropy(logits: Tensor<2>, actions: &[usize]) -> (Tensor<1>, Tensor<1>) {
     let device = logits.device();

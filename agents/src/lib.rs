@@ -24,6 +24,7 @@ pub mod registry;
 pub mod semantic_map;
 pub mod single_wm;
 pub mod spaces;
+pub mod stop_gate;
 pub mod tensor;
 pub mod tracks;
 

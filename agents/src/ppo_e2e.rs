@@ -13,15 +13,32 @@ use crate::gru::Hidden;
 use crate::init::{linear, POLICY_GAIN, VALUE_GAIN};
 use crate::prior::{with_prior, ActionPrior};
 use crate::spaces::Spaces;
+use crate::stop_gate::{gate_stop, goal_distances};
 use crate::tensor::{device_of, field_tensor, to_vec};
 
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PpoE2eConfig {
     pub encoder: EncoderConfig,
     /// Initial action probabilities (uniform when absent); see [`crate::prior`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub action_prior: Option<ActionPrior>,
+    /// No STOP beyond the env's success distance ([`crate::stop_gate`]).
+    pub stop_gate: bool,
+    /// The env's success distance (m), from its config (`AgentConfig::adopt_env`).
+    #[serde(skip)]
+    pub success_distance: f32,
+}
+
+impl Default for PpoE2eConfig {
+    fn default() -> Self {
+        Self {
+            encoder: EncoderConfig::default(),
+            action_prior: None,
+            stop_gate: false,
+            success_distance: hwmrl_envs::nav::NavConfig::default().success_distance,
+        }
+    }
 }
 
 impl PpoE2eConfig {
@@ -41,6 +58,9 @@ pub struct PpoE2eAgent {
     pub value: Linear,
     #[module(skip)]
     num_actions: usize,
+    /// The STOP gate's radius, when on.
+    #[module(skip)]
+    stop_radius: Option<f32>,
 }
 
 impl PpoE2eAgent {
@@ -52,6 +72,7 @@ impl PpoE2eAgent {
             policy: with_prior(linear(d, n, POLICY_GAIN, device), cfg.action_prior.as_ref()),
             value: linear(d, 1, VALUE_GAIN, device),
             num_actions: n,
+            stop_radius: cfg.stop_gate.then_some(cfg.success_distance),
         })
     }
 
@@ -71,6 +92,14 @@ impl PpoE2eAgent {
         self.encoder
             .cell
             .sequence(x, h0, &batch.episode_start, batch.seq_len, batch.batch)
+    }
+
+    /// `logits` of observations `obs` with the STOP gate, when on.
+    pub fn gated(&self, logits: Tensor<2>, obs: &ObsBatch) -> Tensor<2> {
+        match self.stop_radius {
+            Some(r) => gate_stop(logits, &goal_distances(obs, self.encoder.fields().goal), r),
+            None => logits,
+        }
     }
 
     /// Policy logits and value of states `h`.
@@ -114,6 +143,7 @@ impl Agent for PpoE2eAgent {
         let all: Vec<usize> = (0..obs.batch).collect();
         let h = self.step(obs, memory.rows(&all, &device_of(self)));
         let (logits, value) = self.heads_of(h.clone());
+        let logits = self.gated(logits, obs);
         memory.values = to_vec(h);
         Act::single_head(logits, value, mode, extras)
     }
@@ -125,6 +155,7 @@ impl Agent for PpoE2eAgent {
 
     fn evaluate(&self, batch: &TrainBatch) -> Evaluation {
         let (logits, value) = self.heads_of(self.states(batch));
+        let logits = self.gated(logits, &batch.obs);
         let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[0]);
         Evaluation::single_head(log_prob, entropy, value)
     }

@@ -141,11 +141,15 @@ impl AgentConfig {
     }
 
     /// Take what the agent must know of the robot and camera from the env's config (the map
-    /// agents project depth and size steps with it); the other agents need nothing.
+    /// agents project depth and size steps with it; the STOP gate of `hwm`, `ppo_e2e` and
+    /// `single_wm` reads the success distance); the other agents need nothing.
     pub fn adopt_env(&mut self, nav: &hwmrl_envs::nav::NavConfig) {
         match self {
             AgentConfig::SemanticMapAstar(c) => c.body = nav.into(),
             AgentConfig::Oracle(c) => c.body = nav.into(),
+            AgentConfig::Hwm(c) => c.success_distance = nav.success_distance,
+            AgentConfig::PpoE2e(c) => c.success_distance = nav.success_distance,
+            AgentConfig::SingleWm(c) => c.success_distance = nav.success_distance,
             AgentConfig::NeuralSlam(c) => {
                 c.body = nav.into();
                 c.patch = nav.local_map.clone();
@@ -254,5 +258,32 @@ fn init<M: Module>(
     match seed {
         Some(seed) => seeded(device, seed, build),
         None => build(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_gated_agents_take_the_success_distance_from_the_env() {
+        let nav = hwmrl_envs::nav::NavConfig {
+            success_distance: 0.5,
+            ..Default::default()
+        };
+        for mut agent in [
+            AgentConfig::Hwm(Default::default()),
+            AgentConfig::PpoE2e(Default::default()),
+            AgentConfig::SingleWm(Default::default()),
+        ] {
+            agent.adopt_env(&nav);
+            let got = match agent {
+                AgentConfig::Hwm(c) => c.success_distance,
+                AgentConfig::PpoE2e(c) => c.success_distance,
+                AgentConfig::SingleWm(c) => c.success_distance,
+                _ => unreachable!(),
+            };
+            assert_eq!(got, 0.5);
+        }
     }
 }

@@ -122,6 +122,51 @@ fn evaluate_reproduces_act_log_probs_across_resets() {
     );
 }
 
+/// With the STOP gate (and `hwm`'s relative shield), `evaluate` sees the policy that acted,
+/// and it never STOPs where its goal sensor reads beyond the success distance: the synthetic
+/// goal reads 5.0 − 0.1 t m, so with a distance of 4 m rows t ≤ 10 are gated.
+#[test]
+fn the_stop_gate_is_the_policy_act_and_evaluate_share() {
+    let device = Device::flex();
+    let mut cfg = small();
+    cfg.risk_shield = 2.0;
+    cfg.risk_shield_relative = true;
+    cfg.stop_gate = true;
+    cfg.success_distance = 4.0;
+    let (hwm, spaces) = agent(&cfg, &device);
+    assert_gated(&hwm, &spaces, 1);
+    let e2e_cfg = PpoE2eConfig {
+        encoder: small().encoder,
+        stop_gate: true,
+        success_distance: 4.0,
+        ..PpoE2eConfig::default()
+    };
+    assert_gated(&e2e(&e2e_cfg, &spaces, &device), &spaces, 0);
+}
+
+/// `agent`'s head `head` (its low level) over a sampled rollout: `evaluate`'s log-probs are
+/// `act`'s, no STOP in a gated row, some STOP in the others.
+fn assert_gated<A: Agent>(agent: &A, spaces: &Spaces, head: usize) {
+    let envs = 2;
+    let (batch, stored) = rollout(agent, spaces, 24, envs, 10);
+    let eval = agent.evaluate(&batch);
+    assert_close(
+        &stored[head],
+        &to_vec(eval.heads[head].log_prob.clone()),
+        "low level",
+    );
+    let stops: Vec<(usize, bool)> = batch.actions[head]
+        .iter()
+        .enumerate()
+        .map(|(row, &action)| (row / envs, action == 0))
+        .collect();
+    assert!(stops.iter().all(|&(t, stop)| t > 10 || !stop), "{stops:?}");
+    assert!(
+        stops.iter().any(|&(_, stop)| stop),
+        "STOP is open near the goal"
+    );
+}
+
 /// The high level runs where it decides: there `act`'s value is the one `values` (which runs
 /// it on every row, for bootstraps) gives; elsewhere `act` stores none.
 #[test]

@@ -27,12 +27,18 @@ methods:
   # since then configs/hwm_nav.yaml itself.
   - name: cons0_shield
     config: configs/hwm_nav.yaml
+  # cons0_shield with the STOP gate and the relative shield (`--only 'gate_rel/*'`).
+  - name: gate_rel
+    config: configs/dev/hwm_gate_rel.yaml
   # The end-to-end baseline on the same validation episodes, the arm every variant must beat.
   # Its training is table1's (same config, seed and `set`): copying a finished
   # runs/table1/ppo_e2e/apartment/seed-S to runs/hwm_dev/ppo_e2e/apartment/seed-S makes the
   # runner evaluate it here instead of training it again.
   - name: ppo_e2e
     config: configs/ppo_nav.yaml
+  # ppo_e2e with the STOP gate (`--only 'ppo_gate/*'`).
+  - name: ppo_gate
+    config: configs/dev/ppo_gate.yaml
 reference: ppo_e2e
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).

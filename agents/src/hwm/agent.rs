@@ -33,9 +33,6 @@ use crate::encoder::Encoder;
 use crate::spaces::Spaces;
 use crate::tensor::{device_of, field_tensor, tensor2, to_vec};
 
-/// Logit of a padded or non-candidate node.
-pub(super) const MASKED: f32 = -1e9;
-
 #[derive(Module, Debug)]
 pub struct HwmAgent {
     pub encoder: Encoder,
@@ -236,6 +233,7 @@ impl HwmAgent {
         let low = self.low_step(
             &step,
             &high.subgoals,
+            &self.goal_distances(obs),
             local.as_ref(),
             &mut extras,
             reborrow(&mut rng),
@@ -551,7 +549,8 @@ impl Agent for HwmAgent {
         if self.global.is_some() {
             heads.push(self.high_eval(batch, h.clone(), local.as_ref()));
         }
-        let (logits, value) = self.low_forward(h, subgoal, local.as_ref());
+        let goal_dist = self.goal_distances(&batch.obs);
+        let (logits, value) = self.low_forward(h, subgoal, local.as_ref(), &goal_dist);
         if self.global.is_some() {
             let sub = f32s(&batch.extras, self.extra("subgoal"));
             // The high head's action is the current sub-goal node.

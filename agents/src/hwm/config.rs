@@ -57,6 +57,17 @@ pub struct HwmConfig {
     /// without saying how; every contact is the robot's own forward move (pedestrians yield),
     /// so this is the one action to modulate. 0 turns it off.
     pub risk_shield: f32,
+    /// The shield weighs σ(r̂) ahead less that of the safest probe, so it steers forward away
+    /// from where risk is higher than elsewhere but leaves forward alone when every direction is
+    /// equally risky (a pedestrian beside the robot waits for it: freezing then never ends).
+    pub risk_shield_relative: bool,
+    /// The low level may STOP only where its goal sensor reads at most the env's success
+    /// distance ([`crate::stop_gate`]); without it agents learned to end episodes beside
+    /// pedestrians, far from the goal.
+    pub stop_gate: bool,
+    /// The env's success distance (m), from its config (`AgentConfig::adopt_env`).
+    #[serde(skip)]
+    pub success_distance: f32,
     /// Added to the goal node's score S before the high level's softmax (not in the paper,
     /// which leaves the initial high-level policy open). Scores start near zero, so the
     /// untrained high level picks the goal with probability e^b / (e^b + n − 1) among n
@@ -105,6 +116,9 @@ impl Default for HwmConfig {
             prune_candidates: false,
             low_reads_local_state: false,
             risk_shield: 0.0,
+            risk_shield_relative: false,
+            stop_gate: false,
+            success_distance: hwmrl_envs::nav::NavConfig::default().success_distance,
             goal_bias: 0.0,
             adapt: Adapt::Surprise,
             alpha0: 1.0,
@@ -168,6 +182,11 @@ impl HwmConfig {
             self.local_model || self.risk_shield == 0.0,
             "risk_shield",
             || "needs local_model: true".to_string(),
+        )?;
+        check(
+            self.risk_shield > 0.0 || !self.risk_shield_relative,
+            "risk_shield_relative",
+            || "needs risk_shield > 0".to_string(),
         )?;
         in_range("goal_bias", self.goal_bias.into(), -20.0, 20.0)?;
         for (name, range, start) in [

@@ -8,7 +8,7 @@ use hwmrl_envs::ObsBatch;
 use burn::prelude::*;
 use burn::tensor::IndexingUpdateOp;
 
-use super::agent::{f32s, HwmAgent, Step, Subgoal, MASKED};
+use super::agent::{f32s, HwmAgent, Step, Subgoal};
 use super::config::HwmConfig;
 use super::directions::{self, NUM_DIRECTIONS};
 use super::global_model::GlobalModel;
@@ -21,8 +21,7 @@ use super::trace::TraceStep;
 use crate::activation::sigmoid;
 use crate::agent::HeadAct;
 use crate::agent::{HeadEval, TrainBatch};
-use crate::distribution::log_prob_entropy;
-use crate::distribution::{choose, log_normaliser};
+use crate::distribution::{choose, log_normaliser, log_prob_entropy, MASKED};
 use crate::tensor::{device_of, field_tensor, int_tensor};
 use crate::tensor::{tensor2, to_vec};
 

@@ -16,6 +16,7 @@ use crate::distribution::choose;
 use crate::init::{POLICY_GAIN, VALUE_GAIN};
 use crate::mlp::{Activation, Mlp};
 use crate::prior::ActionPrior;
+use crate::stop_gate::{gate_stop, goal_distances};
 use crate::tensor::{device_of, tensor2, to_vec};
 
 /// Distances enter the networks divided by this.
@@ -127,15 +128,22 @@ pub fn needs_decision(
         || feasibility.is_some_and(|f| f < cfg.blocked_below)
 }
 
-/// `logits` `[rows, 4]` with `weight` · σ(r̂ ahead) taken from FORWARD's; `risk` are the
-/// probes' logits `[rows, 8]` (direction 0 straight ahead), detached: the shield steers the
-/// policy, it does not train the risk head.
-pub fn shield(logits: Tensor<2>, risk: Tensor<2>, weight: f32) -> Tensor<2> {
+/// `logits` `[rows, 4]` with `weight` · σ(r̂ ahead) taken from FORWARD's (`relative`: less the
+/// safest probe's σ(r̂)); `risk` are the probes' logits `[rows, 8]` (direction 0 straight
+/// ahead), detached: the shield steers the policy, it does not train the risk head.
+pub fn shield(logits: Tensor<2>, risk: Tensor<2>, weight: f32, relative: bool) -> Tensor<2> {
     let [rows, actions] = logits.dims();
-    let ahead = sigmoid(risk.detach().narrow(1, 0, 1)) * weight;
+    let risk = sigmoid(risk.detach());
+    let mut ahead = risk.clone().narrow(1, 0, 1);
+    if relative {
+        ahead = ahead - risk.min_dim(1);
+    }
     let device = logits.device();
     let zeros = |n: usize| Tensor::zeros([rows, n], &device);
-    let penalty = Tensor::cat(vec![zeros(FORWARD), ahead, zeros(actions - FORWARD - 1)], 1);
+    let penalty = Tensor::cat(
+        vec![zeros(FORWARD), ahead * weight, zeros(actions - FORWARD - 1)],
+        1,
+    );
     logits - penalty
 }
 
@@ -161,20 +169,34 @@ impl HwmAgent {
         Tensor::cat(parts, 1)
     }
 
-    /// The low level's logits (with the risk shield) and value.
+    /// The low level's logits (with the risk shield and the STOP gate, given each row's goal
+    /// distance) and value.
     pub(super) fn low_forward(
         &self,
         state: Tensor<2>,
         subgoal: Tensor<2>,
         local: Option<&LocalPrediction>,
+        goal_dist: &[f32],
     ) -> (Tensor<2>, Tensor<1>) {
-        let (logits, value) = self.low.forward(self.low_input(state, subgoal, local));
-        match local {
-            Some(p) if self.cfg.risk_shield > 0.0 => {
-                (shield(logits, p.risk.clone(), self.cfg.risk_shield), value)
-            }
-            _ => (logits, value),
+        let cfg = &self.cfg;
+        let (mut logits, value) = self.low.forward(self.low_input(state, subgoal, local));
+        if let Some(p) = local.filter(|_| cfg.risk_shield > 0.0) {
+            logits = shield(
+                logits,
+                p.risk.clone(),
+                cfg.risk_shield,
+                cfg.risk_shield_relative,
+            );
         }
+        if cfg.stop_gate {
+            logits = gate_stop(logits, goal_dist, cfg.success_distance);
+        }
+        (logits, value)
+    }
+
+    /// The goal sensor's distance per row.
+    pub(super) fn goal_distances(&self, obs: &ObsBatch) -> Vec<f32> {
+        goal_distances(obs, self.encoder.fields().goal)
     }
 
     /// The goal observation per env: (distance, bearing).
@@ -194,6 +216,7 @@ impl HwmAgent {
         &self,
         step: &Step,
         subgoals: &[Subgoal],
+        goal_dist: &[f32],
         local: Option<&LocalStep>,
         extras: &mut ObsBatch,
         rng: Option<&mut dyn rand::RngCore>,
@@ -208,6 +231,7 @@ impl HwmAgent {
             step.h.clone(),
             tensor2(sub, rows, 3, &device_of(self)),
             local.map(|l| &l.prediction),
+            goal_dist,
         );
         let (action, log_prob) = choose(&to_vec(logits), self.layout.num_actions, rng);
         HeadAct {
@@ -231,9 +255,25 @@ mod tests {
         risk[0] = 0.0; // σ = 0.5 ahead in row 0
         risk[8] = 2.0; // row 1
         risk[9] = 10.0; // a side probe: ignored
-        let out = to_vec(shield(logits, tensor2(risk, 2, 8, &device), 4.0));
+        let out = to_vec(shield(logits, tensor2(risk, 2, 8, &device), 4.0, false));
         let s2 = 1.0 / (1.0 + (-2.0f32).exp());
         let want = [0.5, -1.0, -1.0, 2.0, 0.0, -4.0 * s2, 0.0, 0.0];
+        for (o, w) in out.iter().zip(want) {
+            assert!((o - w).abs() < 1e-5, "{out:?}");
+        }
+    }
+
+    #[test]
+    fn the_relative_shield_weighs_the_risk_ahead_against_the_safest_probe() {
+        let device = Device::flex();
+        let logits = Tensor::zeros([2, 4], &device);
+        // Row 0: riskier ahead (σ = 0.5) than to the side (σ(−2)); row 1: as risky everywhere.
+        let mut risk = vec![-2.0; 8];
+        risk[0] = 0.0;
+        risk.extend([3.0; 8]);
+        let out = to_vec(shield(logits, tensor2(risk, 2, 8, &device), 2.0, true));
+        let s = |x: f32| 1.0 / (1.0 + (-x).exp());
+        let want = [0.0, -2.0 * (0.5 - s(-2.0)), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         for (o, w) in out.iter().zip(want) {
             assert!((o - w).abs() < 1e-5, "{out:?}");
         }

@@ -72,6 +72,8 @@ impl SingleWmAgent {
         let base_cfg = PpoE2eConfig {
             encoder: cfg.encoder.clone(),
             action_prior: cfg.action_prior.clone(),
+            stop_gate: cfg.stop_gate,
+            success_distance: cfg.success_distance,
         };
         let base = PpoE2eAgent::new(&base_cfg, spaces, device)?;
         let f = base.encoder.fields();
@@ -202,6 +204,7 @@ impl Agent for SingleWmAgent {
     fn evaluate(&self, batch: &TrainBatch) -> Evaluation {
         let h = self.base.states(batch);
         let (logits, value) = self.base.heads_of(h.clone());
+        let logits = self.base.gated(logits, &batch.obs);
         let (log_prob, entropy) = log_prob_entropy(logits, &batch.actions[0]);
         let (aux_losses, aux_metrics) = self.aux_losses(h, batch);
         Evaluation {

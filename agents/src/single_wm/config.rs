@@ -25,6 +25,11 @@ pub struct SingleWmConfig {
     /// Initial action probabilities (uniform when absent); see [`crate::prior`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub action_prior: Option<ActionPrior>,
+    /// No STOP beyond the env's success distance ([`crate::stop_gate`]).
+    pub stop_gate: bool,
+    /// The env's success distance (m), from its config (`AgentConfig::adopt_env`).
+    #[serde(skip)]
+    pub success_distance: f32,
 }
 
 impl Default for SingleWmConfig {
@@ -38,6 +43,8 @@ impl Default for SingleWmConfig {
             tau_d: hwm.tau_d,
             head_hidden: hwm.local_hidden,
             action_prior: None,
+            stop_gate: hwm.stop_gate,
+            success_distance: hwm.success_distance,
         }
     }
 }
