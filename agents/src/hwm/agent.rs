@@ -233,7 +233,7 @@ impl HwmAgent {
         let low = self.low_step(
             &step,
             &high.subgoals,
-            &self.goal_distances(obs),
+            obs,
             local.as_ref(),
             &mut extras,
             reborrow(&mut rng),
@@ -549,8 +549,7 @@ impl Agent for HwmAgent {
         if self.global.is_some() {
             heads.push(self.high_eval(batch, h.clone(), local.as_ref()));
         }
-        let goal_dist = self.goal_distances(&batch.obs);
-        let (logits, value) = self.low_forward(h, subgoal, local.as_ref(), &goal_dist);
+        let (logits, value) = self.low_forward(h, subgoal, local.as_ref(), &batch.obs);
         if self.global.is_some() {
             let sub = f32s(&batch.extras, self.extra("subgoal"));
             // The high head's action is the current sub-goal node.

@@ -169,14 +169,14 @@ impl HwmAgent {
         Tensor::cat(parts, 1)
     }
 
-    /// The low level's logits (with the risk shield and the STOP gate, given each row's goal
-    /// distance) and value.
+    /// The low level's logits (with the risk shield and the STOP gate, which reads the goal
+    /// distance of each row of `obs`) and value.
     pub(super) fn low_forward(
         &self,
         state: Tensor<2>,
         subgoal: Tensor<2>,
         local: Option<&LocalPrediction>,
-        goal_dist: &[f32],
+        obs: &ObsBatch,
     ) -> (Tensor<2>, Tensor<1>) {
         let cfg = &self.cfg;
         let (mut logits, value) = self.low.forward(self.low_input(state, subgoal, local));
@@ -189,14 +189,10 @@ impl HwmAgent {
             );
         }
         if cfg.stop_gate {
-            logits = gate_stop(logits, goal_dist, cfg.success_distance);
+            let goal_dist = goal_distances(obs, self.encoder.fields().goal);
+            logits = gate_stop(logits, &goal_dist, cfg.success_distance);
         }
         (logits, value)
-    }
-
-    /// The goal sensor's distance per row.
-    pub(super) fn goal_distances(&self, obs: &ObsBatch) -> Vec<f32> {
-        goal_distances(obs, self.encoder.fields().goal)
     }
 
     /// The goal observation per env: (distance, bearing).
@@ -216,7 +212,7 @@ impl HwmAgent {
         &self,
         step: &Step,
         subgoals: &[Subgoal],
-        goal_dist: &[f32],
+        obs: &ObsBatch,
         local: Option<&LocalStep>,
         extras: &mut ObsBatch,
         rng: Option<&mut dyn rand::RngCore>,
@@ -231,7 +227,7 @@ impl HwmAgent {
             step.h.clone(),
             tensor2(sub, rows, 3, &device_of(self)),
             local.map(|l| &l.prediction),
-            goal_dist,
+            obs,
         );
         let (action, log_prob) = choose(&to_vec(logits), self.layout.num_actions, rng);
         HeadAct {
