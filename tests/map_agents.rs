@@ -1,5 +1,6 @@
 //! The map agents through the CLI: `semantic_map_astar` trains its semantic head alone (the
-//! planner's head is skipped by PPO) and evaluates from its run; `neural_slam` trains its two
+//! planner's head is skipped by PPO) and evaluates from its run as it does untrained (its
+//! config trains briefly because of that); `neural_slam` trains its two
 //! heads and its mapper; the `oracle` evaluates and
 //! replays from its config without a run, and refuses to train; `replay` draws a map agent's
 //! own map, path and targets.
@@ -56,7 +57,15 @@ fn semantic_map_astar_trains_only_its_semantic_head() {
         .all(|l| l.get("train/policy_gradient_loss").is_none()
             && l.get("train/value_loss").is_none()));
     assert!(lines.iter().all(|l| l["train/sem_acc"].as_f64().is_some()));
-    evaluates_from(&dir);
+    let trained = evaluates_from(&dir);
+    // The planner reads occupancy, not the head: training changes no episode.
+    let untrained = evaluation(&[
+        "--config",
+        "configs/baselines/semantic_map_astar.yaml",
+    ]);
+    for key in ["sr", "spl", "cr", "mean_length", "mean_return"] {
+        assert_eq!(trained[key], untrained[key], "{key}");
+    }
 }
 
 #[test]
@@ -118,18 +127,19 @@ fn train_briefly(config: &str, dir: &Path) -> Vec<serde_json::Value> {
 }
 
 /// `eval` of the run in `dir` reports its episodes.
-fn evaluates_from(dir: &Path) {
-    let report: serde_json::Value = serde_json::from_str(&ok(&with(&[
-        "eval",
-        "--run-dir",
-        dir.to_str().unwrap(),
-        "--episodes",
-        "2",
-        "--json",
-    ])))
-    .unwrap();
+fn evaluates_from(dir: &Path) -> serde_json::Value {
+    let report = evaluation(&["--run-dir", dir.to_str().unwrap()]);
     assert_eq!(report["episodes"], 2);
     assert!(report["sr"].as_f64().is_some());
+    report
+}
+
+/// `eval --json` of two episodes of the agent that `source` names.
+fn evaluation(source: &[&str]) -> serde_json::Value {
+    let mut args = vec!["eval"];
+    args.extend(source);
+    args.extend(["--episodes", "2", "--json"]);
+    serde_json::from_str(&ok(&with(&args))).unwrap()
 }
 
 #[test]
