@@ -56,6 +56,9 @@ env:
     risk_k: 5
     risk_tau_d: 0.3
     target_rings: []
+    local_map:
+      cells: 0
+      cell: 0.1
     reward:
       success_bonus: 2.5
       slack: -0.01
@@ -89,6 +92,7 @@ agent:
   - 0.345
   - 0.325
   - 0.325
+  stop_gate: false
 trainer:
   total_steps: 3000000
   n_steps: 64
@@ -102,6 +106,7 @@ trainer:
   clip_schedule: constant
   clip_range_vf: null
   ent_coef: 0.03
+  head_ent_coef: {}
   vf_coef: 0.5
   max_grad_norm: 0.5
   target_kl: null
