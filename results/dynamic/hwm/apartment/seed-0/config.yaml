@@ -103,6 +103,10 @@ agent:
   high_period: 10
   blocked_below: 0.2
   prune_candidates: false
+  low_reads_local_state: false
+  risk_shield: 2.0
+  risk_shield_relative: false
+  stop_gate: false
   goal_bias: 0.0
   adapt: surprise
   alpha0: 1.0
@@ -171,7 +175,7 @@ curriculum:
           preset: dense
     until: null
 loss_weights:
-  cons: 0.1
+  cons: 0.0
   latent: 0.1
   reach: 0.5
   risk: 0.5
