@@ -38,6 +38,8 @@ pub struct NonFinite {
 pub struct Schedules {
     pub learning_rate: f64,
     pub clip_range: f64,
+    /// The factor on every entropy coefficient.
+    pub ent_scale: f64,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -143,7 +145,8 @@ pub fn update<A: Agent>(
                 // every step).
                 let share = rows.len() as f64 / all.acted.len() as f64;
                 let ent_coef = cfg.head_ent_coef.get(spec.name).copied();
-                let ent_coef = ent_coef.unwrap_or(cfg.ent_coef);
+                let ent_coef = ent_coef.unwrap_or(cfg.ent_coef) * sched.ent_scale;
+                add(&format!("train/{p}ent_coef"), ent_coef);
                 loss = loss + (pg_loss + v_loss * cfg.vf_coef - entropy * ent_coef) * share;
             }
 

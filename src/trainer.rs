@@ -375,6 +375,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             let sched = Schedules {
                 learning_rate: cfg.lr_schedule.at(cfg.learning_rate, progress_done),
                 clip_range: cfg.clip_schedule.at(cfg.clip_range, progress_done),
+                ent_scale: cfg.ent_schedule.at(1.0, progress_done),
             };
             let (model, stats) = ppo::update(
                 self.model.clone(),

@@ -289,6 +289,7 @@ impl WithAgent for UpdateChecks<'_> {
         let sched = Schedules {
             learning_rate: exp.trainer.learning_rate,
             clip_range: exp.trainer.clip_range,
+            ent_scale: 1.0,
         };
         let update = |r: &Rollout, cfg, c: &dyn Collective| {
             let mut optim = hwmrl::adam::Adam::new(exp.trainer.adam_eps as f32).init();

@@ -126,6 +126,37 @@ fn a_heads_entropy_coefficient_replaces_the_shared_one() {
     );
 }
 
+/// `ent_schedule: linear` takes every entropy coefficient from its value down to 0 at the end,
+/// as `lr_schedule` does the learning rate.
+#[test]
+fn the_entropy_schedule_scales_every_coefficient() {
+    let yaml = common::tiny_cartpole("{name: mlp, hidden: [32, 32]}");
+    let trained = |sets: &[&str]| {
+        let dir = common::tempdir();
+        run(&experiment(&yaml, sets), dir.path(), false, None).unwrap();
+        metrics(dir.path())
+    };
+    let coef = |lines: &[serde_json::Value]| -> Vec<f64> {
+        lines.iter().map(|l| l["train/ent_coef"].as_f64().unwrap()).collect()
+    };
+    let linear = trained(&["trainer.ent_coef=0.5", "trainer.ent_schedule=linear"]);
+    let want: Vec<f64> = (1..=8).map(|k| 0.5 * (1.0 - k as f64 / 8.0)).collect();
+    assert_eq!(coef(&linear).len(), 8);
+    for (got, want) in coef(&linear).iter().zip(&want) {
+        assert!((got - want).abs() < 1e-12, "{:?} against {want:?}", coef(&linear));
+    }
+    let constant = trained(&["trainer.ent_coef=0.5"]);
+    assert!(coef(&constant).iter().all(|&c| c == 0.5));
+    assert_ne!(linear, constant);
+    // A head's own coefficient follows the schedule too.
+    let own = trained(&[
+        "trainer.ent_coef=0",
+        "trainer.head_ent_coef.policy=0.5",
+        "trainer.ent_schedule=linear",
+    ]);
+    assert_eq!(own, linear);
+}
+
 #[test]
 fn resume_is_exact_for_a_feed_forward_agent() {
     resumes_exactly("{name: mlp, hidden: [32, 32]}");

@@ -39,6 +39,12 @@ methods:
   # ppo_e2e with the STOP gate (`--only 'ppo_gate/*'`).
   - name: ppo_gate
     config: configs/dev/ppo_gate.yaml
+  # The entropy bonus falling linearly to 0 (`trainer.ent_schedule: linear`) on both agents:
+  # greedy policies that loop in place where training sampled (`--only '*ent_linear/*'`).
+  - name: ent_linear
+    config: configs/dev/hwm_ent_linear.yaml
+  - name: ppo_ent_linear
+    config: configs/dev/ppo_ent_linear.yaml
 reference: ppo_e2e
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).

@@ -204,6 +204,10 @@ pub struct TrainerConfig {
     /// `low`; `neural_slam`: `policy`, `global`; the flat agents' one head: `policy`), e.g. a
     /// head deciding rarely whose weak signal the entropy bonus would drown.
     pub head_ent_coef: BTreeMap<String, f64>,
+    /// Every entropy coefficient (`ent_coef` and `head_ent_coef`) over training: `linear`
+    /// ends with near-deterministic heads, so that greedy evaluation takes the actions that
+    /// training sampled rather than breaking near-ties into loops.
+    pub ent_schedule: Schedule,
     pub vf_coef: f64,
     /// Global gradient-norm clipping over all parameters.
     pub max_grad_norm: f64,
@@ -237,6 +241,7 @@ impl Default for TrainerConfig {
             clip_range_vf: None,
             ent_coef: 0.0,
             head_ent_coef: BTreeMap::new(),
+            ent_schedule: Schedule::Constant,
             vf_coef: 0.5,
             max_grad_norm: 0.5,
             target_kl: None,
