@@ -92,6 +92,7 @@ agent:
   - 0.345
   - 0.325
   - 0.325
+  stop_gate: false
 trainer:
   total_steps: 3000000
   n_steps: 64
