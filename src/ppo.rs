@@ -144,9 +144,7 @@ pub fn update<A: Agent>(
                 // same in the shared layers, whichever head made it (1 for a head acting
                 // every step).
                 let share = rows.len() as f64 / all.acted.len() as f64;
-                let ent_coef = cfg.head_ent_coef.get(spec.name).copied();
-                let ent_coef = ent_coef.unwrap_or(cfg.ent_coef) * sched.ent_scale;
-                add(&format!("train/{p}ent_coef"), ent_coef);
+                let ent_coef = ent_coef(cfg, sched, spec.name);
                 loss = loss + (pg_loss + v_loss * cfg.vf_coef - entropy * ent_coef) * share;
             }
 
@@ -207,9 +205,14 @@ pub fn update<A: Agent>(
         .collect();
     for (h, spec) in heads.iter().enumerate() {
         let data = &rollout.heads[h];
+        let p = prefix(spec.name, heads.len());
         scalars.insert(
-            format!("train/{}explained_variance", prefix(spec.name, heads.len())),
+            format!("train/{p}explained_variance"),
             explained_variance(&data.values, &data.returns, &data.acted),
+        );
+        scalars.insert(
+            format!("train/{p}ent_coef"),
+            ent_coef(cfg, sched, spec.name),
         );
     }
     scalars.insert("train/learning_rate".into(), sched.learning_rate);
@@ -225,6 +228,12 @@ pub fn update<A: Agent>(
 }
 
 /// Per-head tag prefix: none for a single head (SB3's names), `head/` for several.
+/// A head's entropy coefficient this update: its own or the shared one, scheduled.
+fn ent_coef(cfg: &TrainerConfig, sched: &Schedules, head: &str) -> f64 {
+    let own = cfg.head_ent_coef.get(head).copied();
+    own.unwrap_or(cfg.ent_coef) * sched.ent_scale
+}
+
 fn prefix(name: &str, heads: usize) -> String {
     if heads == 1 {
         String::new()

@@ -59,10 +59,7 @@ fn semantic_map_astar_trains_only_its_semantic_head() {
     assert!(lines.iter().all(|l| l["train/sem_acc"].as_f64().is_some()));
     let trained = evaluates_from(&dir);
     // The planner reads occupancy, not the head: training changes no episode.
-    let untrained = evaluation(&[
-        "--config",
-        "configs/baselines/semantic_map_astar.yaml",
-    ]);
+    let untrained = evaluation(&["--config", "configs/baselines/semantic_map_astar.yaml"]);
     for key in ["sr", "spl", "cr", "mean_length", "mean_return"] {
         assert_eq!(trained[key], untrained[key], "{key}");
     }

@@ -137,13 +137,20 @@ fn the_entropy_schedule_scales_every_coefficient() {
         metrics(dir.path())
     };
     let coef = |lines: &[serde_json::Value]| -> Vec<f64> {
-        lines.iter().map(|l| l["train/ent_coef"].as_f64().unwrap()).collect()
+        lines
+            .iter()
+            .map(|l| l["train/ent_coef"].as_f64().unwrap())
+            .collect()
     };
     let linear = trained(&["trainer.ent_coef=0.5", "trainer.ent_schedule=linear"]);
     let want: Vec<f64> = (1..=8).map(|k| 0.5 * (1.0 - k as f64 / 8.0)).collect();
     assert_eq!(coef(&linear).len(), 8);
     for (got, want) in coef(&linear).iter().zip(&want) {
-        assert!((got - want).abs() < 1e-12, "{:?} against {want:?}", coef(&linear));
+        assert!(
+            (got - want).abs() < 1e-12,
+            "{:?} against {want:?}",
+            coef(&linear)
+        );
     }
     let constant = trained(&["trainer.ent_coef=0.5"]);
     assert!(coef(&constant).iter().all(|&c| c == 0.5));
