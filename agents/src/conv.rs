@@ -260,7 +260,11 @@ impl Backward<Flex, 3> for ConvBackward {
         }
         let gz = tensor(gz, [s.c_out, s.rows()]);
         if let Some(node) = node_w {
-            let gw = product(&gz, &im2col(&x, &s).transpose(0, 1));
+            // As its transpose col·gzᵀ [patch, c_out]: gemm then packs gz, not col (2-9 times
+            // larger, its rows a power of two apart, so they collide in cache while packed);
+            // packing col was a quarter of a perf profile of an hwm_nav run.
+            let gw_t = product(&im2col(&x, &s), &gz.transpose(0, 1));
+            let gw = gw_t.transpose(0, 1).to_contiguous();
             grads.register::<Flex>(node.id, gw.reshape([s.c_out, s.c_in, s.k, s.k].into()));
         }
         if let Some(node) = node_x {
