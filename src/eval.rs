@@ -237,7 +237,9 @@ pub fn play<A: Agent>(
             records.resize(n, serde_json::Value::Null);
             records
         });
-        venv.step(&act.env_actions)?;
+        // An env that has played its share waits: its next episodes would not be counted.
+        let active: Vec<bool> = counts.iter().zip(&targets).map(|(c, t)| c < t).collect();
+        venv.step_active(&act.env_actions, &active)?;
         if let (Some(file), Some(records)) = (trace.as_mut(), records) {
             let events = scalar_info(&venv);
             for (e, record) in records.into_iter().enumerate() {

@@ -279,11 +279,33 @@ impl VecEnv {
     /// Step every env with its action, resetting those whose episode ended. When an automatic
     /// reset fails, the error names the first such env; the VecEnv must then be reset.
     pub fn step(&mut self, actions: &Actions) -> Result<(), VecEnvError> {
+        self.step_where(actions, |_| true)
+    }
+
+    /// [`VecEnv::step`] for the envs with `active[i]` only: the others keep their observation,
+    /// final observation and info, with reward 0 and neither terminated nor truncated. An
+    /// evaluation's envs that have played their share of episodes wait so, instead of playing
+    /// episodes nobody counts.
+    pub fn step_active(&mut self, actions: &Actions, active: &[bool]) -> Result<(), VecEnvError> {
+        assert_eq!(active.len(), self.slots.len(), "one flag per env");
+        self.step_where(actions, |i| active[i])
+    }
+
+    fn step_where(
+        &mut self,
+        actions: &Actions,
+        active: impl Fn(usize) -> bool,
+    ) -> Result<(), VecEnvError> {
         if self.broken {
             return Err(VecEnvError::NeedsReset);
         }
         let n = self.slots.len();
         assert_eq!(actions.len(), n, "one action per env");
+        for i in (0..n).filter(|&i| !active(i)) {
+            self.rewards[i] = 0.0;
+            self.terminated[i] = false;
+            self.truncated[i] = false;
+        }
         let mut work: Vec<Work<'_>> = self
             .slots
             .iter_mut()
@@ -296,6 +318,7 @@ impl VecEnv {
                     .zip(self.terminated.iter_mut().zip(self.truncated.iter_mut())),
             )
             .enumerate()
+            .filter(|(i, _)| active(*i))
             .map(
                 |(i, ((((slot, obs), fin), info), (reward, (term, trunc))))| Work {
                     index: i,

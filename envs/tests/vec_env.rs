@@ -79,6 +79,34 @@ fn ended_episodes_reset_and_keep_their_final_observation() {
 }
 
 #[test]
+fn inactive_envs_wait_while_the_others_run_as_if_all_stepped() {
+    let (mut all, mut some) = (cartpoles(3, 2), cartpoles(3, 2));
+    all.reset(7).unwrap();
+    some.reset(7).unwrap();
+    let row = |v: &VecEnv, i: usize| v.obs().fields[0].to_f32()[4 * i..4 * i + 4].to_vec();
+    let waiting = row(&some, 1);
+    let actions = Actions::Discrete(vec![1, 1, 0]);
+    let mut ended = 0;
+    for _ in 0..100 {
+        all.step(&actions).unwrap();
+        some.step_active(&actions, &[true, false, true]).unwrap();
+        for i in [0, 2] {
+            assert_eq!(row(&some, i), row(&all, i));
+            assert_eq!(some.rewards()[i], all.rewards()[i]);
+            assert_eq!(some.terminated()[i], all.terminated()[i]);
+        }
+        assert_eq!(row(&some, 1), waiting);
+        assert_eq!(
+            (some.rewards()[1], some.terminated()[1], some.truncated()[1]),
+            (0.0, false, false)
+        );
+        assert!(some.finished().iter().all(|ep| ep.env != 1));
+        ended += some.finished().len();
+    }
+    assert!(ended > 5, "the active envs' episodes ended and reset");
+}
+
+#[test]
 fn env_seeds_differ_and_repeat() {
     let mut a = cartpoles(3, 1);
     let mut b = cartpoles(3, 2);
