@@ -447,82 +447,42 @@ pub fn reachable_within(
         return;
     };
     let mm = |budget: f32| (budget * 1000.0).round() as u32;
-    let sought = std::cell::RefCell::new(Sought::default());
-    for &(p, b) in targets {
-        if let Some(c) = grid.cell(p).filter(|&c| grid.is_free(c, with_obstacles)) {
-            sought.borrow_mut().push(c, grid.center(c), mm(b));
-        }
-    }
-    if sought.borrow().cell.is_empty() {
+    // Targets whose cell is not settled yet: (cell, centre, budget in mm).
+    let sought = std::cell::RefCell::new(
+        targets
+            .iter()
+            .filter_map(|&(p, b)| {
+                let c = grid.cell(p).filter(|&c| grid.is_free(c, with_obstacles))?;
+                Some((c, grid.center(c), mm(b)))
+            })
+            .collect::<Vec<_>>(),
+    );
+    let admit = |j: u32, cost: u32| {
+        let c = grid.center(j);
+        sought.borrow().iter().any(|&(_, t, limit)| {
+            limit.checked_sub(cost).is_some_and(|slack| {
+                // The cheapest grid path from `j` to a centre is at least `min_mm_per_m` per
+                // metre of straight line.
+                let reach = (slack as f32 + 1.0) / grid.min_mm_per_m;
+                c.distance_squared(t) <= reach * reach
+            })
+        })
+    };
+    if sought.borrow().is_empty() {
         return;
     }
-    let admit = |j: u32, cost: u32| {
-        sought
-            .borrow()
-            .in_reach(grid.center(j), cost, grid.min_mm_per_m)
-    };
     // Each cell is settled once, at its least cost: a target's row is decided then.
     grid.search(s, None, with_obstacles, admit, |node, cost| {
-        if sought.borrow_mut().remove(node) {
+        if sought.borrow().iter().any(|&(c, _, _)| c == node) {
             for (o, &(p, b)) in out.iter_mut().zip(targets) {
                 if grid.cell(p) == Some(node) && cost <= mm(b) {
                     *o = 1.0;
                 }
             }
+            sought.borrow_mut().retain(|&(c, _, _)| c != node);
         }
-        !sought.borrow().cell.is_empty()
+        !sought.borrow().is_empty()
     });
-}
-
-/// The targets a [`reachable_within`] search has not settled yet, as columns: its bound is
-/// tested against all of them on every move, which as one pass without early exit over f32
-/// columns the compiler vectorises (the search's largest cost with 32 targets otherwise).
-#[derive(Default)]
-struct Sought {
-    cell: Vec<u32>,
-    x: Vec<f32>,
-    y: Vec<f32>,
-    /// The budget in mm (integers, exact in f32 below 16 km).
-    limit: Vec<f32>,
-}
-
-impl Sought {
-    fn push(&mut self, cell: u32, centre: Vec2, limit_mm: u32) {
-        self.cell.push(cell);
-        self.x.push(centre.x);
-        self.y.push(centre.y);
-        self.limit.push(limit_mm as f32);
-    }
-
-    /// Whether some target's centre could be within its budget from `c` reached at `cost` mm:
-    /// the cheapest grid path is at least `mm_per_m` per metre of straight line.
-    fn in_reach(&self, c: Vec2, cost: u32, mm_per_m: f32) -> bool {
-        let cost = cost as f32;
-        let columns = self.x.iter().zip(&self.y).zip(&self.limit);
-        columns.fold(false, |any, ((&x, &y), &limit)| {
-            let slack = limit - cost;
-            let reach = (slack + 1.0) / mm_per_m;
-            let (dx, dy) = (c.x - x, c.y - y);
-            any | ((slack >= 0.0) & (dx * dx + dy * dy <= reach * reach))
-        })
-    }
-
-    /// Drops every target in `cell`; whether there was one.
-    fn remove(&mut self, cell: u32) -> bool {
-        let before = self.cell.len();
-        let mut i = 0;
-        while i < self.cell.len() {
-            if self.cell[i] == cell {
-                self.cell.swap_remove(i);
-                self.x.swap_remove(i);
-                self.y.swap_remove(i);
-                self.limit.swap_remove(i);
-            } else {
-                i += 1;
-            }
-        }
-        self.cell.len() < before
-    }
 }
 
 #[cfg(test)]
