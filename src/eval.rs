@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint;
 use crate::config::{EnvConfig, Experiment};
-use crate::env_factory::make_vec_env;
+use crate::env_factory::make_eval_vec_env;
 use crate::stats::{std_population, summarize, Summary};
 use crate::trainer::TrainError;
 
@@ -108,7 +108,7 @@ fn evaluate_from(
     ckpt: Option<&Path>,
     opts: EvalOptions,
 ) -> Result<EvalReport, TrainError> {
-    let mut venv = make_vec_env(env)?;
+    let mut venv = make_eval_vec_env(env)?;
     venv.reset(opts.seed)?;
     let spaces = Spaces {
         obs: venv.observation_space().clone(),

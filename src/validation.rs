@@ -16,7 +16,7 @@ use hwmrl_envs::nav::{ObstaclePreset, Split};
 
 use crate::config::{Curriculum, EnvConfig, ValidationConfig};
 use crate::curriculum::stage_env;
-use crate::env_factory::make_vec_env;
+use crate::env_factory::make_eval_vec_env;
 use crate::eval::{play, EvalOptions, EvalReport};
 use crate::trainer::TrainError;
 
@@ -68,7 +68,7 @@ pub fn validate<A: Agent>(
     let start = Instant::now();
     let mut scalars = BTreeMap::new();
     for (i, name) in cfg.scenarios.iter().enumerate() {
-        let mut venv = make_vec_env(&scenario_env(name, base, curriculum, stage)?)?;
+        let mut venv = make_eval_vec_env(&scenario_env(name, base, curriculum, stage)?)?;
         venv.reset(cfg.seed)?;
         let opts = EvalOptions::greedy(cfg.episodes, cfg.seed);
         let report = EvalReport::new(play(agent, &mut venv, opts)?, opts, String::new());

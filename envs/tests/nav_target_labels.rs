@@ -103,3 +103,43 @@ fn target_risk_ahead_foresees_the_walk_ahead() {
         "{both} of {foreseen} foreseen walks were dangerous"
     );
 }
+
+/// Evaluations skip the target labels: the same dense episode gives the same observations,
+/// rewards and `reach`, and zero target labels where training's are not all zero.
+#[test]
+fn skipped_target_labels_are_zero_and_change_nothing_else() {
+    let c = cfg(ObstaclePreset::Dense);
+    let skip = NavConfig {
+        skip_target_labels: true,
+        ..c.clone()
+    };
+    let (mut a, mut b) = (NavEnv::new(&c).unwrap(), NavEnv::new(&skip).unwrap());
+    let mut obs = [a.observation_space(), b.observation_space()].map(|s| ObsBatch::zeros(s, 1));
+    let mut info = [a.info_space(), b.info_space()].map(|s| ObsBatch::zeros(s, 1));
+    a.reset(Some(9), &mut obs[0].row_mut(0)).unwrap();
+    b.reset(Some(9), &mut obs[1].row_mut(0)).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let mut labelled = 0.0;
+    for _ in 0..60 {
+        let action = Action::Discrete(rng.random_range(1..4));
+        let [o0, o1] = &mut obs;
+        let [i0, i1] = &mut info;
+        let (s0, s1) = (
+            a.step(action, &mut o0.row_mut(0), &mut i0.row_mut(0)),
+            b.step(action, &mut o1.row_mut(0), &mut i1.row_mut(0)),
+        );
+        assert_eq!((s0.reward, s0.done()), (s1.reward, s1.done()));
+        if s0.done() {
+            break;
+        }
+        for f in 0..o0.fields.len() {
+            assert_eq!(o0.fields[f].to_f32(), o1.fields[f].to_f32());
+        }
+        assert_eq!(field(&a, i0, "reach"), field(&b, i1, "reach"));
+        for name in ["target_reach", "target_risk"] {
+            labelled += field(&a, i0, name).iter().sum::<f32>();
+            assert!(field(&b, i1, name).iter().all(|&v| v == 0.0), "{name}");
+        }
+    }
+    assert!(labelled > 0.0, "training's target labels are not all zero");
+}

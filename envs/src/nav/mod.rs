@@ -451,8 +451,13 @@ impl NavEnv {
             w.grid.set_obstacles(&blocked);
         }
         // `reach` and the rings in one search.
+        let rings: &[f32] = if cfg.skip_target_labels {
+            &[]
+        } else {
+            &cfg.target_rings
+        };
         let mut dists = vec![cfg.reach_distance];
-        dists.extend(&cfg.target_rings);
+        dists.extend(rings);
         let mut reach = vec![0.0; 8 * dists.len()];
         let detour = cfg.reach_budget() - cfg.reach_distance;
         let with_obstacles = cfg.reach_with_obstacles;
@@ -475,12 +480,13 @@ impl NavEnv {
             local_map::write(bare, ep.pos, ep.heading, view, lm, &mut labels.local_map);
         }
         labels.reach.copy_from_slice(&reach[..8]);
+        let n = 8 * cfg.target_rings.len();
         labels.target_reach.clear();
         labels.target_reach.extend_from_slice(&reach[8..]);
-        let n = labels.target_reach.len();
+        labels.target_reach.resize(n, 0.0);
         labels.target_risk.clear();
         labels.target_risk.resize(n, 0.0);
-        if n == 0 || discs.is_empty() {
+        if rings.is_empty() || discs.is_empty() {
             return;
         }
         let steps = cfg.risk_k.min(cfg.max_steps.saturating_sub(ep.t));
