@@ -260,9 +260,9 @@ impl Backward<Flex, 3> for ConvBackward {
         }
         let gz = tensor(gz, [s.c_out, s.rows()]);
         if let Some(node) = node_w {
-            // As its transpose col·gzᵀ [patch, c_out]: gemm then packs gz, not col (2-9 times
-            // larger, its rows a power of two apart, so they collide in cache while packed);
-            // packing col was a quarter of a perf profile of an hwm_nav run.
+            // As its transpose col·gzᵀ [patch, c_out], so that gemm packs gz rather than col
+            // (2-9 times larger): packing col was a quarter of an hwm_nav perf profile, and
+            // ppo_nav's update is faster this way (docs/measurements-2026-12.md).
             let gw_t = product(&im2col(&x, &s), &gz.transpose(0, 1));
             let gw = gw_t.transpose(0, 1).to_contiguous();
             grads.register::<Flex>(node.id, gw.reshape([s.c_out, s.c_in, s.k, s.k].into()));

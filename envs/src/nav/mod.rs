@@ -496,7 +496,7 @@ impl NavEnv {
             forward: cfg.forward_step,
             turn: cfg.turn_degrees.to_radians(),
         };
-        let targets = labels::ring_targets(ep.pos, ep.heading, &cfg.target_rings);
+        let targets = labels::ring_targets(ep.pos, ep.heading, rings);
         for (out, target) in labels.target_risk.iter_mut().zip(targets) {
             let walk = labels::straight_walk(&w.grid, ep.pos, ep.heading, target, gait, steps);
             let risky = labels::walk_is_risky(
