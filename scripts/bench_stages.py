@@ -26,10 +26,7 @@ import time
 from pathlib import Path
 
 
-def run_one(binary: str, config: str, stage: str, updates: int, run_dir: Path,
-            sets: tuple[str, ...] = ()) -> dict:
-    """Train `updates` updates of `config` from seed 0 in `stage`, with `sets` more overrides:
-    the rows of metrics.jsonl, the process's CPU use and its wall seconds."""
+def run_one(binary: str, config: str, stage: str, updates: int, run_dir: Path) -> dict:
     cmd = [
         binary, "train", "--config", config, "--seed", "0", "--updates", str(updates),
         "--run-dir", str(run_dir),
@@ -37,8 +34,6 @@ def run_one(binary: str, config: str, stage: str, updates: int, run_dir: Path,
         "--set", "logging.tensorboard=false",
         "--set", "logging.progress=lines",
     ]
-    for s in sets:
-        cmd += ["--set", s]
     start = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(proc.pid, 0)
@@ -46,7 +41,7 @@ def run_one(binary: str, config: str, stage: str, updates: int, run_dir: Path,
     if os.waitstatus_to_exitcode(status) != 0:
         sys.exit(f"{' '.join(cmd)} failed:\n{proc.stderr.read().decode()}")
     rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").open()]
-    return {"rows": rows, "cpu": (usage.ru_utime + usage.ru_stime) / wall, "wall": wall}
+    return {"rows": rows, "cpu": (usage.ru_utime + usage.ru_stime) / wall}
 
 
 def summarise(rows: list[dict], skip: int) -> dict:

@@ -27,7 +27,6 @@ use crate::logging::{LogError, Logger};
 use crate::ppo::{self, Schedules};
 use crate::progress::ProgressReporter;
 use crate::rollout::Rollout;
-use crate::validation::{Background, Validated};
 
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
@@ -254,7 +253,6 @@ struct Trainer<'a, A: Agent> {
     pending_stage: Option<usize>,
     /// Not checkpointed: a resumed run that is still collapsed says so again.
     collapse: CollapseDetector,
-    validation: Background,
     ranks: &'a dyn Collective,
 }
 
@@ -335,7 +333,6 @@ impl<'a, A: Agent> Trainer<'a, A> {
             last_checkpoint,
             pending_stage: None,
             collapse: CollapseDetector::default(),
-            validation: Background::default(),
             ranks,
         })
     }
@@ -415,13 +412,14 @@ impl<'a, A: Agent> Trainer<'a, A> {
                 ],
             )?;
             let update_s = update_start.elapsed().as_secs_f64();
-            let validated = self.validate_if_due(rollout_steps_before)?;
-            self.log_validation(validated)?;
+            let mut val_scalars = self.validate_if_due(rollout_steps_before)?;
 
             scalars = stats.scalars;
             scalars.append(&mut rollout_scalars);
             scalars.append(&mut self.episode_scalars());
             self.watch_collapse(&action_counts, &mut scalars);
+            let validated = !val_scalars.is_empty();
+            scalars.append(&mut val_scalars);
             let elapsed = start.elapsed().as_secs_f64();
             scalars.insert(
                 "time/fps".into(),
@@ -438,6 +436,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
             if let Some(logger) = self.logger.as_mut().filter(|_| {
                 self.state.update.is_multiple_of(self.exp.logging.log_every)
                     || self.state.update == last
+                    || validated
             }) {
                 logger.log(self.state.env_steps, self.state.update, &scalars)?;
             }
@@ -449,18 +448,12 @@ impl<'a, A: Agent> Trainer<'a, A> {
                 || self.state.update == last
                 || interrupted
             {
-                // A checkpoint follows every validation before it: a resumed run redoes only
-                // the validations after its checkpoint.
-                let validated = self.validation.wait()?;
-                self.log_validation(validated)?;
                 self.checkpoint()?;
             }
             if interrupted {
                 break;
             }
         }
-        let validated = self.validation.wait()?;
-        self.log_validation(validated)?;
         progress.finish();
         Ok(TrainSummary {
             updates: self.state.update,
@@ -548,44 +541,20 @@ impl<'a, A: Agent> Trainer<'a, A> {
     }
 
     /// Validate the updated policy when `validation.every_steps` passed during the last
-    /// rollout ([`crate::validation`]), with the current curriculum stage: in the background
-    /// (returning the one before it if it was still running) or at once. Without one due,
-    /// the background validation if it has finished. Rank 0 alone validates (the ranks hold
-    /// the same policy).
-    fn validate_if_due(&mut self, before: u64) -> Result<Option<Validated>, TrainError> {
+    /// rollout ([`crate::validation`]), with the current curriculum stage.
+    /// Rank 0 alone validates (the ranks hold the same policy).
+    fn validate_if_due(&self, before: u64) -> Result<BTreeMap<String, f64>, TrainError> {
         let cfg = &self.exp.validation;
-        if self.ranks.rank() > 0 {
-            return Ok(None);
+        if self.ranks.rank() > 0 || !crate::validation::due(cfg, before, self.state.env_steps) {
+            return Ok(BTreeMap::new());
         }
-        if !crate::validation::due(cfg, before, self.state.env_steps) {
-            return self.validation.poll();
-        }
-        let job = crate::validation::Job {
-            agent: self.model.valid(),
-            cfg: cfg.clone(),
-            base: self.exp.env.clone(),
-            curriculum: self.exp.curriculum.clone(),
-            stage: self.state.curriculum.stage,
-        };
-        let (update, env_steps) = (self.state.update, self.state.env_steps);
-        if cfg.background {
-            return self.validation.start(job, update, env_steps);
-        }
-        let scalars = job.run()?;
-        Ok(Some(Validated {
-            update,
-            env_steps,
-            scalars,
-        }))
-    }
-
-    /// A validation's row of `metrics.jsonl` (and its TensorBoard scalars), at the update
-    /// it validated.
-    fn log_validation(&mut self, validated: Option<Validated>) -> Result<(), TrainError> {
-        if let (Some(v), Some(logger)) = (validated, self.logger.as_mut()) {
-            logger.log(v.env_steps, v.update, &v.scalars)?;
-        }
-        Ok(())
+        crate::validation::validate(
+            &self.model.valid(),
+            cfg,
+            &self.exp.env,
+            &self.exp.curriculum,
+            self.state.curriculum.stage,
+        )
     }
 
     /// Log `train/top_action_share` and `train/collapsed`, and say when the policy collapses

@@ -7,14 +7,8 @@
 //! memory and greedy actions, so they are the same for every run and every validation, and
 //! they draw nothing from the training envs' or the sampler's random streams: a run's training
 //! metrics are the same with validation on or off.
-//!
-//! With `validation.background` (the default) a validation runs on a thread of its own, on a
-//! copy of the policy, while training goes on ([`Background`]): an update leaves part of the
-//! second core idle, and a blocking validation stopped training for its whole length. Its
-//! `val/*` row is logged at the update it validated, whenever it finishes.
 
 use std::collections::BTreeMap;
-use std::thread::JoinHandle;
 use std::time::Instant;
 
 use hwmrl_agents::Agent;
@@ -87,77 +81,6 @@ pub fn validate<A: Agent>(
     }
     scalars.insert("time/val_s".into(), start.elapsed().as_secs_f64());
     Ok(scalars)
-}
-
-/// A finished validation: the `val/*` scalars of the policy after `update` (`env_steps`).
-#[derive(Debug)]
-pub struct Validated {
-    pub update: usize,
-    pub env_steps: u64,
-    pub scalars: BTreeMap<String, f64>,
-}
-
-/// At most one validation in flight on its own thread.
-#[derive(Default)]
-pub struct Background {
-    running: Option<(usize, u64, JoinHandle<Result<BTreeMap<String, f64>, TrainError>>)>,
-}
-
-/// What a validation needs, owned, for its thread.
-pub struct Job<A> {
-    pub agent: A,
-    pub cfg: ValidationConfig,
-    pub base: EnvConfig,
-    pub curriculum: Curriculum,
-    pub stage: usize,
-}
-
-impl<A: Agent> Job<A> {
-    pub fn run(self) -> Result<BTreeMap<String, f64>, TrainError> {
-        validate(&self.agent, &self.cfg, &self.base, &self.curriculum, self.stage)
-    }
-}
-
-impl Background {
-    /// Start validating the policy after `update`; the validation still running, if any, is
-    /// waited for first and returned (validations finish in order, one at a time).
-    pub fn start<A: Agent>(
-        &mut self,
-        job: Job<A>,
-        update: usize,
-        env_steps: u64,
-    ) -> Result<Option<Validated>, TrainError> {
-        let previous = self.wait()?;
-        let handle = std::thread::Builder::new()
-            .name("validation".into())
-            .spawn(move || job.run())
-            .map_err(|e| TrainError::Io(format!("validation thread: {e}")))?;
-        self.running = Some((update, env_steps, handle));
-        Ok(previous)
-    }
-
-    /// The validation in flight, if it has finished.
-    pub fn poll(&mut self) -> Result<Option<Validated>, TrainError> {
-        match &self.running {
-            Some((_, _, handle)) if handle.is_finished() => self.wait(),
-            _ => Ok(None),
-        }
-    }
-
-    /// Wait for the validation in flight, if any.
-    pub fn wait(&mut self) -> Result<Option<Validated>, TrainError> {
-        let Some((update, env_steps, handle)) = self.running.take() else {
-            return Ok(None);
-        };
-        let scalars = handle
-            .join()
-            .map_err(|_| TrainError::Io("the validation thread panicked".into()))??;
-        Ok(Some(Validated {
-            update,
-            env_steps,
-            scalars,
-        }))
-    }
 }
 
 /// What a validation logs per scenario: SR, SPL, CR where the env reports them, and always

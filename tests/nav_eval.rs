@@ -63,23 +63,19 @@ fn validation_logs_val_metrics_and_leaves_training_unchanged() {
         "--set",
         "env.nav.max_steps=25",
     ];
-    let run = |name: &str, background: &str| {
-        let dir = tmp.path().join(name);
-        let mut args = three_updates.to_vec();
-        args.extend(["--set", "validation.every_steps=64"]);
-        args.extend(["--set", "validation.episodes=3"]);
-        args.extend(["--set", background]);
-        train_tiny_with("configs/hwm_nav.yaml", &dir, &args);
-        dir
-    };
-    let plain = tmp.path().join("plain");
+    let (plain, validated) = (tmp.path().join("plain"), tmp.path().join("validated"));
     train_tiny_with("configs/hwm_nav.yaml", &plain, &three_updates);
-    let background = run("background", "validation.background=true");
-    let blocking = run("blocking", "validation.background=false");
+    let mut with_val = three_updates.to_vec();
+    with_val.extend([
+        "--set",
+        "validation.every_steps=64",
+        "--set",
+        "validation.episodes=3",
+    ]);
+    train_tiny_with("configs/hwm_nav.yaml", &validated, &with_val);
 
-    let is_val = |r: &serde_json::Value| r.get("val/sr").is_some();
-    let rows = metrics_without(&background, &["time/"]);
-    let val_rows: Vec<_> = rows.iter().filter(|r| is_val(r)).collect();
+    let rows = metrics_without(&validated, &["time/"]);
+    let val_rows: Vec<_> = rows.iter().filter(|r| r.get("val/sr").is_some()).collect();
     assert_eq!(val_rows.len(), 1, "one validation in 96 steps at every 64");
     assert_eq!(val_rows[0]["env_steps"], 64);
     for key in [
@@ -93,15 +89,11 @@ fn validation_logs_val_metrics_and_leaves_training_unchanged() {
         assert!(val_rows[0][key].is_f64(), "{key}: {}", val_rows[0]);
     }
     assert_eq!(val_rows[0]["val/sr"], val_rows[0]["val/dense/sr"]);
-    let blocking_rows = metrics_without(&blocking, &["time/"]);
-    let blocking_val: Vec<_> = blocking_rows.iter().filter(|r| is_val(r)).collect();
-    assert_eq!(val_rows, blocking_val, "the same validation on its own thread or not");
-    let training = |rows: Vec<serde_json::Value>| -> Vec<_> {
-        rows.into_iter().filter(|r| !is_val(r)).collect()
-    };
-    let plain_rows = training(metrics_without(&plain, &["time/"]));
-    assert_eq!(training(rows), plain_rows, "validation must not change training");
-    assert_eq!(training(blocking_rows), plain_rows);
+    assert_eq!(
+        metrics_without(&validated, &["time/", "val/"]),
+        metrics_without(&plain, &["time/"]),
+        "validation must not change training"
+    );
 }
 
 /// `eval --json --trace TRACE` of `run` on dense episodes of at most 40 steps, with `more`

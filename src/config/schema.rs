@@ -330,9 +330,6 @@ pub struct ValidationConfig {
     /// scenario, logged as `val/sr`, `val/spl`, `val/cr`; each is also logged as
     /// `val/NAME/sr` etc.
     pub scenarios: Vec<String>,
-    /// Validate on a thread of its own while training goes on (a row of its own in
-    /// `metrics.jsonl`, at the update it validated), or stop training until it is done.
-    pub background: bool,
 }
 
 impl Default for ValidationConfig {
@@ -342,7 +339,6 @@ impl Default for ValidationConfig {
             episodes: 100,
             seed: 0,
             scenarios: vec!["dense".into(), "stage".into()],
-            background: true,
         }
     }
 }
