@@ -34,4 +34,10 @@ loss_weights: {sem: 0.1, reach: 0.5, risk: 0.5, cons: 0.0, latent: 0.1}
 # candidates stayed at 1.0-1.9 nats, and its validation dense SR was 0.25 against 0.46 without
 # (configs/experiments/hwm_dev.yaml, docs/measurements-2026-12.md). Configs for agents without
 # a high level drop the key (`trainer: {head_ent_coef: null}`).
-trainer: {head_ent_coef: {high: 0.0}}
+# The low level's entropy bonus falls linearly to 0 over training: greedy, a constant bonus
+# left policies that cycle left-right in place where training sampled (table1's hwm seed 0 on
+# 29 of 100 static validation episodes). Validation split, seeds 0-1, 200 episodes per preset:
+# SR static 0.850 / mild 0.863 / dense 0.735 against 0.853 / 0.848 / 0.730 with the constant
+# bonus, CR mild 0.100 / dense 0.150 against 0.133 / 0.195, lower on both seeds
+# (configs/experiments/hwm_dev.yaml). ppo_e2e keeps the constant bonus (configs/ppo_nav.yaml).
+trainer: {head_ent_coef: {high: 0.0}, ent_schedule: linear}

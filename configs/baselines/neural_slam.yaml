@@ -19,5 +19,6 @@ agent:
 loss_weights: null
 # The global policy decides once per 25 steps and its choices' effects show late: at the shared
 # ent_coef (0.03) its entropy rose from 1.51 to 2.0 (uniform over 9: 2.20) within 200k steps,
-# undoing the bias to the goal. Its own coefficient is 0; the local policy keeps 0.03.
-trainer: {head_ent_coef: {high: null, global: 0.0}}
+# undoing the bias to the goal. Its own coefficient is 0; the local policy keeps 0.03, constant
+# (hwm_nav.yaml's falling bonus was chosen for hwm alone).
+trainer: {head_ent_coef: {high: null, global: 0.0}, ent_schedule: constant}

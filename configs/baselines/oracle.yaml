@@ -16,4 +16,6 @@ agent:
   margin: 0.1
   ped_range: 3.0
 loss_weights: null
-trainer: {head_ent_coef: null}  # hwm_nav.yaml's is for the high level
+# hwm_nav.yaml's head_ent_coef is for the high level, its falling entropy bonus chosen for
+# hwm alone on the validation split.
+trainer: {head_ent_coef: null, ent_schedule: constant}

@@ -16,4 +16,6 @@ agent:
   map: {cell: 0.1, margin: 4.0, unknown_cost: 1.5, clearance: 0.05, soft_band: 0.15}
   head_hidden: 64
 loss_weights: null
-trainer: {total_steps: 200000, head_ent_coef: null}  # hwm_nav.yaml's entropy term is for the high level
+# hwm_nav.yaml's head_ent_coef is for the high level, its falling entropy bonus chosen for
+# hwm alone on the validation split.
+trainer: {total_steps: 200000, head_ent_coef: null, ent_schedule: constant}

@@ -10,4 +10,6 @@ agent:
   encoder: {backbone: small_cnn, hidden: 128}
   risk_shield: null  # hwm's: it reads hwm's local model
 loss_weights: {cons: null}
-trainer: {head_ent_coef: null}  # hwm_nav.yaml's is for the high level
+# hwm_nav.yaml's head_ent_coef is for the high level, its falling entropy bonus chosen for
+# hwm alone on the validation split.
+trainer: {head_ent_coef: null, ent_schedule: constant}

@@ -5,3 +5,5 @@
 # the validation split (configs/experiments/hwm_dev.yaml).
 include: ../hwm_nav.yaml
 agent: {adapt: errors}
+# As it ran: with hwm_nav.yaml's entropy bonus before it fell to 0 over training.
+trainer: {ent_schedule: constant}

@@ -4,4 +4,4 @@
 # them. A tuning variant, chosen on the validation split (configs/experiments/hwm_dev.yaml);
 # hwm_nav.yaml has it since, so this file now resolves to the same config.
 include: ../hwm_nav.yaml
-trainer: {head_ent_coef: {high: 0.0}}
+trainer: {head_ent_coef: {high: 0.0}, ent_schedule: constant}  # constant: as it ran

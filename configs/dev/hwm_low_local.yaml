@@ -5,3 +5,5 @@
 # state that only L_sem shapes. Chosen on the validation split (configs/experiments/hwm_dev.yaml).
 include: ../hwm_nav.yaml
 agent: {low_reads_local_state: true}
+# As it ran: with hwm_nav.yaml's entropy bonus before it fell to 0 over training.
+trainer: {ent_schedule: constant}

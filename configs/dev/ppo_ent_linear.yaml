@@ -1,4 +1,4 @@
-# ppo_nav.yaml with the entropy schedule of hwm_ent_linear.yaml, so that what the schedule does
-# for greedy evaluation is not credited to the hierarchy.
+# ppo_nav.yaml with hwm_nav.yaml's entropy schedule (the ent_linear arm), so that what the
+# schedule does for greedy evaluation is not credited to the hierarchy.
 include: ../ppo_nav.yaml
 trainer: {ent_schedule: linear}

@@ -24,9 +24,9 @@ methods:
   - name: cons0
     config: configs/dev/hwm_cons0.yaml
   # cons0 with the risk shield at weight 2, trained with it: better than cons0 on seeds 0-1 and
-  # since then configs/hwm_nav.yaml itself.
+  # then configs/hwm_nav.yaml itself, until ent_linear.
   - name: cons0_shield
-    config: configs/hwm_nav.yaml
+    config: configs/dev/hwm_cons0_shield.yaml
   # cons0_shield with the STOP gate and the relative shield (`--only 'gate_rel/*'`).
   - name: gate_rel
     config: configs/dev/hwm_gate_rel.yaml
@@ -41,8 +41,9 @@ methods:
     config: configs/dev/ppo_gate.yaml
   # The entropy bonus falling linearly to 0 (`trainer.ent_schedule: linear`) on both agents:
   # greedy policies that loop in place where training sampled (`--only '*ent_linear/*'`).
+  # Lower CR than cons0_shield on both seeds for the same SR: configs/hwm_nav.yaml since.
   - name: ent_linear
-    config: configs/dev/hwm_ent_linear.yaml
+    config: configs/hwm_nav.yaml
   - name: ppo_ent_linear
     config: configs/dev/ppo_ent_linear.yaml
 reference: ppo_e2e
