@@ -7,6 +7,11 @@
 //! memory and greedy actions, so they are the same for every run and every validation, and
 //! they draw nothing from the training envs' or the sampler's random streams: a run's training
 //! metrics are the same with validation on or off.
+//!
+//! Training waits while a validation runs. A validation on a thread of its own, beside
+//! training, saved almost nothing on a 2-core machine (training slows as soon as the other core
+//! works; docs/measurements-2026-12.md, "What validation costs"), so its cost is its episodes:
+//! `every_steps` and `episodes` are the levers.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -57,7 +62,8 @@ fn preset(name: &str) -> ObstaclePreset {
 }
 
 /// Play every scenario's episodes with `agent` and return the `val/*` scalars, with the
-/// time it took as `time/val_s`.
+/// time it took as `time/val_s`. A scenario whose env is an earlier one's (the `stage` of the
+/// dense stage and `dense`) has its episodes and scores, and is played once.
 pub fn validate<A: Agent>(
     agent: &A,
     cfg: &ValidationConfig,
@@ -67,12 +73,18 @@ pub fn validate<A: Agent>(
 ) -> Result<BTreeMap<String, f64>, TrainError> {
     let start = Instant::now();
     let mut scalars = BTreeMap::new();
+    let mut played: Vec<(EnvConfig, Vec<(&str, f64)>)> = Vec::new();
     for (i, name) in cfg.scenarios.iter().enumerate() {
-        let mut venv = make_eval_vec_env(&scenario_env(name, base, curriculum, stage)?)?;
-        venv.reset(cfg.seed)?;
-        let opts = EvalOptions::greedy(cfg.episodes, cfg.seed);
-        let report = EvalReport::new(play(agent, &mut venv, opts)?, opts, String::new());
-        for (metric, value) in headline(&report) {
+        let env = scenario_env(name, base, curriculum, stage)?;
+        let scores = match played.iter().find(|(e, _)| *e == env) {
+            Some((_, scores)) => scores.clone(),
+            None => {
+                let scores = headline(&play_scenario(agent, &env, cfg)?);
+                played.push((env, scores.clone()));
+                scores
+            }
+        };
+        for (metric, value) in scores {
             scalars.insert(format!("val/{name}/{metric}"), value);
             if i == 0 {
                 scalars.insert(format!("val/{metric}"), value);
@@ -81,6 +93,18 @@ pub fn validate<A: Agent>(
     }
     scalars.insert("time/val_s".into(), start.elapsed().as_secs_f64());
     Ok(scalars)
+}
+
+/// `cfg.episodes` greedy episodes of `env` from `cfg.seed`.
+fn play_scenario<A: Agent>(
+    agent: &A,
+    env: &EnvConfig,
+    cfg: &ValidationConfig,
+) -> Result<EvalReport, TrainError> {
+    let mut venv = make_eval_vec_env(env)?;
+    venv.reset(cfg.seed)?;
+    let opts = EvalOptions::greedy(cfg.episodes, cfg.seed);
+    Ok(EvalReport::new(play(agent, &mut venv, opts)?, opts, String::new()))
 }
 
 /// What a validation logs per scenario: SR, SPL, CR where the env reports them, and always
@@ -111,5 +135,20 @@ mod tests {
         assert!(!due(&cfg, 128, 192));
         assert!(due(&cfg, 192, 256));
         assert!(!due(&ValidationConfig::default(), 0, 1_000_000));
+    }
+
+    /// What lets a validation in the dense stage play `stage` and `dense` once.
+    #[test]
+    fn the_dense_stage_is_the_dense_scenario() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/hwm_nav.yaml");
+        let exp = crate::config::load::<crate::config::Experiment>(&path, &[])
+            .unwrap()
+            .config;
+        let env = |name, stage| scenario_env(name, &exp.env, &exp.curriculum, stage).unwrap();
+        assert_eq!(exp.curriculum.stages.len(), 3);
+        assert_eq!(env("stage", 2), env("dense", 2));
+        assert_ne!(env("stage", 1), env("dense", 1));
+        assert_eq!(env("stage", 1), env("mild", 1));
+        assert_ne!(env("stage", 0), env("dense", 0));
     }
 }
