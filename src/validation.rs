@@ -104,7 +104,11 @@ fn play_scenario<A: Agent>(
     let mut venv = make_eval_vec_env(env)?;
     venv.reset(cfg.seed)?;
     let opts = EvalOptions::greedy(cfg.episodes, cfg.seed);
-    Ok(EvalReport::new(play(agent, &mut venv, opts)?, opts, String::new()))
+    Ok(EvalReport::new(
+        play(agent, &mut venv, opts)?,
+        opts,
+        String::new(),
+    ))
 }
 
 /// What a validation logs per scenario: SR, SPL, CR where the env reports them, and always
