@@ -65,12 +65,3 @@ pub fn make_vec_env(cfg: &EnvConfig) -> Result<VecEnv, EnvBuildError> {
         .collect::<Result<Vec<_>, _>>()?;
     Ok(VecEnv::new(envs, cfg.threads())?)
 }
-
-/// [`make_vec_env`] for evaluation: without the labels only a training loss reads.
-pub fn make_eval_vec_env(cfg: &EnvConfig) -> Result<VecEnv, EnvBuildError> {
-    let mut cfg = cfg.clone();
-    if let EnvConfig::Nav(nav) = &mut cfg {
-        nav.nav.skip_target_labels = true;
-    }
-    make_vec_env(&cfg)
-}

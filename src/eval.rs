@@ -8,7 +8,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
+use hwmrl_agents::{ActMode, Agent, Memory, Phase, Spaces, WithAgent};
 use hwmrl_envs::{Action, VecEnv};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint;
 use crate::config::{EnvConfig, Experiment};
-use crate::env_factory::make_eval_vec_env;
+use crate::env_factory::make_vec_env;
 use crate::stats::{std_population, summarize, Summary};
 use crate::trainer::TrainError;
 
@@ -108,8 +108,7 @@ fn evaluate_from(
     ckpt: Option<&Path>,
     opts: EvalOptions,
 ) -> Result<EvalReport, TrainError> {
-    let mut venv = make_eval_vec_env(env)?;
-    venv.reset(opts.seed)?;
+    let venv = make_vec_env(env)?;
     let spaces = Spaces {
         obs: venv.observation_space().clone(),
         action: venv.action_space().clone(),
@@ -203,6 +202,8 @@ impl WithAgent for Episodes<'_> {
             Some(c) => checkpoint::load_model(c, agent)?,
             None => agent,
         };
+        self.venv.select_info(&agent.info_read(Phase::Acting));
+        self.venv.reset(self.opts.seed)?;
         play(&agent, &mut self.venv, self.opts)
     }
 }

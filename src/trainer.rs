@@ -12,7 +12,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use burn::optim::ModuleOptimizer;
-use hwmrl_agents::{ActMode, Agent, Memory, Spaces, WithAgent};
+use hwmrl_agents::{ActMode, Agent, Memory, Phase, Spaces, WithAgent};
 use hwmrl_envs::{Actions, EpisodeRecord, VecEnv, VecEnvSnapshot};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -267,6 +267,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
         let mut optim = crate::adam::Adam::new(exp.trainer.adam_eps as f32).init();
         let mut memory = model.new_memory(venv.num_envs());
         let n = venv.num_envs();
+        venv.select_info(&model.info_read(Phase::Training));
         let (model, state, last_checkpoint) = if opts.resume {
             let ckpt = checkpoint::latest(&opts.run_dir)?;
             let model = checkpoint::load_model(&ckpt, model)?;
@@ -643,6 +644,8 @@ impl<'a, A: Agent> Trainer<'a, A> {
         };
         let env_cfg = stage_env(&self.exp.env, &self.exp.curriculum, stage)?;
         self.venv = make_vec_env(&env_cfg)?;
+        self.venv
+            .select_info(&self.model.info_read(Phase::Training));
         let seed = hwmrl_envs::splitmix64(self.exp.seed ^ stage as u64);
         distributed::reset_envs(self.ranks, &mut self.venv, seed)?;
         self.state.episode_start = vec![true; self.venv.num_envs()];

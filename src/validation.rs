@@ -16,12 +16,12 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use hwmrl_agents::Agent;
+use hwmrl_agents::{Agent, Phase};
 use hwmrl_envs::nav::{ObstaclePreset, Split};
 
 use crate::config::{Curriculum, EnvConfig, ValidationConfig};
 use crate::curriculum::stage_env;
-use crate::env_factory::make_eval_vec_env;
+use crate::env_factory::make_vec_env;
 use crate::eval::{play, EvalOptions, EvalReport};
 use crate::trainer::TrainError;
 
@@ -101,7 +101,8 @@ fn play_scenario<A: Agent>(
     env: &EnvConfig,
     cfg: &ValidationConfig,
 ) -> Result<EvalReport, TrainError> {
-    let mut venv = make_eval_vec_env(env)?;
+    let mut venv = make_vec_env(env)?;
+    venv.select_info(&agent.info_read(Phase::Acting));
     venv.reset(cfg.seed)?;
     let opts = EvalOptions::greedy(cfg.episodes, cfg.seed);
     Ok(EvalReport::new(

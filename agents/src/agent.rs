@@ -8,8 +8,16 @@
 //! named auxiliary losses, which the trainer weights from the config.
 
 use burn::prelude::*;
-use hwmrl_envs::{Actions, ObsBatch, ObsSpace};
+use hwmrl_envs::{Actions, InfoRead, ObsBatch, ObsSpace};
 use rand::RngCore;
+
+/// When an agent reads env info: while training (`observe`, `build_labels`, `evaluate`), or
+/// while only acting (`observe`), as evaluation does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    Training,
+    Acting,
+}
 
 /// A policy head: its name (for logging) and number of discrete choices.
 #[derive(Clone, Debug, PartialEq)]
@@ -203,6 +211,12 @@ pub trait Agent: Module + Clone + Send + Sync + core::fmt::Debug + 'static {
     }
     fn label_space(&self) -> ObsSpace {
         ObsSpace::default()
+    }
+    /// The env info fields the agent reads while `phase` lasts, so that the env can skip the
+    /// labels nobody reads (their searches are a tenth of a navigation rollout). All of them
+    /// by default.
+    fn info_read(&self, _phase: Phase) -> InfoRead {
+        InfoRead::All
     }
 
     fn new_memory(&self, num_envs: usize) -> Self::Memory;

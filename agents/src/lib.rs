@@ -29,7 +29,8 @@ pub mod tensor;
 pub mod tracks;
 
 pub use agent::{
-    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,
+    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, Phase, RolloutView,
+    TrainBatch,
 };
 pub use registry::{AgentConfig, BuildError, WithAgent};
 pub use spaces::Spaces;

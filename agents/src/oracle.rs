@@ -15,10 +15,10 @@
 use burn::prelude::*;
 use hwmrl_envs::check::{in_range, within, Invalid};
 use hwmrl_envs::nav::geom::{from_heading, Vec2};
-use hwmrl_envs::{Buffer, ObsBatch};
+use hwmrl_envs::{Buffer, InfoRead, ObsBatch};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Act, ActMode, Agent, Evaluation, HeadSpec, Memory, TrainBatch};
+use crate::agent::{Act, ActMode, Agent, Evaluation, HeadSpec, Memory, Phase, TrainBatch};
 use crate::mapping::follower::{FORWARD, LEFT, RIGHT};
 use crate::mapping::planner::FREE;
 use crate::mapping::{
@@ -309,6 +309,11 @@ impl Agent for OracleAgent {
 
     fn recurrent(&self) -> bool {
         false
+    }
+
+    /// It plans on privileged observations and learns nothing.
+    fn info_read(&self, _: Phase) -> InfoRead {
+        InfoRead::Only(vec![])
     }
 
     fn new_memory(&self, num_envs: usize) -> MapMemory {

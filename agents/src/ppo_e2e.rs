@@ -3,10 +3,10 @@
 
 use burn::nn::Linear;
 use burn::prelude::*;
-use hwmrl_envs::{Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
+use hwmrl_envs::{Buffer, DType, FieldSpec, InfoRead, ObsBatch, ObsSpace};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Act, ActMode, Agent, Evaluation, HeadSpec, Memory, TrainBatch};
+use crate::agent::{Act, ActMode, Agent, Evaluation, HeadSpec, Memory, Phase, TrainBatch};
 use crate::distribution::log_prob_entropy;
 use crate::encoder::{Encoder, EncoderConfig, EncoderError};
 use crate::gru::Hidden;
@@ -120,6 +120,11 @@ impl Agent for PpoE2eAgent {
 
     fn recurrent(&self) -> bool {
         true
+    }
+
+    /// No auxiliary loss: no label.
+    fn info_read(&self, _: Phase) -> InfoRead {
+        InfoRead::Only(vec![])
     }
 
     fn extras_space(&self) -> ObsSpace {

@@ -3,19 +3,23 @@
 use burn::module::Module;
 use burn::optim::GradientsParams;
 use burn::prelude::*;
+use hwmrl_agents::hwm::safety::Adapt;
 use hwmrl_agents::hwm::{read_jsonl, write_jsonl, HwmAgent, HwmConfig};
 use hwmrl_agents::init::seeded;
 use hwmrl_agents::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use hwmrl_agents::tensor::to_vec;
-use hwmrl_agents::{ActMode, Agent, AgentConfig, Memory, Spaces};
-use hwmrl_envs::Buffer;
+use hwmrl_agents::{ActMode, Agent, AgentConfig, Memory, Phase, Spaces};
+use hwmrl_envs::{Buffer, InfoRead};
 use rand::SeedableRng;
 
 #[path = "support/grads.rs"]
 mod grads;
+#[path = "support/info_read.rs"]
+mod info_read;
 #[path = "support/synthetic.rs"]
 mod synthetic;
 use grads::{loss, moved};
+use info_read::{acting_reads_only_what_it_declares, training_reads_only_what_it_declares};
 use synthetic::{rollout, train_batch};
 
 const SIDE: usize = 32;
@@ -483,4 +487,30 @@ fn goal_bias_raises_only_the_goal_nodes_score() {
         "{plain:?} vs {biased:?}"
     );
     assert_eq!(plain[1..], biased[1..]);
+}
+
+/// Eq. 8's `errors` grades with `reach` while acting; with `surprise` nothing is read.
+/// `ppo_e2e` reads no info at all.
+#[test]
+fn agents_read_no_info_beyond_what_they_declare() {
+    let device = Device::flex();
+    let mut cfg = small();
+    cfg.adapt = Adapt::Errors;
+    let (errors, spaces) = agent(&cfg, &device);
+    acting_reads_only_what_it_declares(&errors, &spaces);
+    let acting = errors.info_read(Phase::Acting);
+    assert!(acting.reads("reach") && !acting.reads("target_risk"));
+    cfg.adapt = Adapt::Surprise;
+    let (surprise, _) = agent(&cfg, &device);
+    assert_eq!(surprise.info_read(Phase::Acting), InfoRead::Only(vec![]));
+    acting_reads_only_what_it_declares(&surprise, &spaces);
+
+    let e2e_cfg = PpoE2eConfig {
+        encoder: small().encoder,
+        ..PpoE2eConfig::default()
+    };
+    let e2e = e2e(&e2e_cfg, &spaces, &device);
+    assert_eq!(e2e.info_read(Phase::Training), InfoRead::Only(vec![]));
+    training_reads_only_what_it_declares(&e2e, &spaces);
+    acting_reads_only_what_it_declares(&e2e, &spaces);
 }

@@ -9,13 +9,17 @@ use hwmrl_agents::init::seeded;
 use hwmrl_agents::ppo_e2e::{PpoE2eAgent, PpoE2eConfig};
 use hwmrl_agents::single_wm::{SingleWmAgent, SingleWmConfig};
 use hwmrl_agents::tensor::to_vec;
-use hwmrl_agents::{Agent, AgentConfig, Evaluation, Spaces};
+use hwmrl_agents::{Agent, AgentConfig, Evaluation, Phase, Spaces};
+use hwmrl_envs::InfoRead;
 
 #[path = "support/grads.rs"]
 mod grads;
+#[path = "support/info_read.rs"]
+mod info_read;
 #[path = "support/synthetic.rs"]
 mod synthetic;
 use grads::{loss, moved};
+use info_read::{acting_reads_only_what_it_declares, training_reads_only_what_it_declares};
 use synthetic::{rollout, train_batch};
 
 const SIDE: usize = 32;
@@ -234,4 +238,14 @@ fn configs_parse_by_name_and_check_their_keys() {
         serde_json::from_str(r#"{"name": "single_wm", "encoder": {"tracks": {"hidden": 0}}}"#)
             .unwrap();
     assert_eq!(bad.validate().unwrap_err().key, "encoder.tracks.hidden");
+}
+
+/// Its labels are read only to train, and nothing else (the target rings are `hwm`'s).
+#[test]
+fn it_reads_its_labels_only_to_train() {
+    let (a, spaces) = agent(&small(), &Device::flex());
+    assert!(!a.info_read(Phase::Training).reads("target_risk"));
+    training_reads_only_what_it_declares(&a, &spaces);
+    assert_eq!(a.info_read(Phase::Acting), InfoRead::Only(vec![]));
+    acting_reads_only_what_it_declares(&a, &spaces);
 }

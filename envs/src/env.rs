@@ -45,6 +45,24 @@ impl Step {
 /// A named scalar describing a finished episode (`success`, `spl`, `collision`, …).
 pub type Metric = (&'static str, f64);
 
+/// The info fields a consumer reads. An env may leave the others at zero to save what their
+/// labels cost (the navigation world's reachability searches); the info space stays the same.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub enum InfoRead {
+    #[default]
+    All,
+    Only(Vec<&'static str>),
+}
+
+impl InfoRead {
+    pub fn reads(&self, field: &str) -> bool {
+        match self {
+            InfoRead::All => true,
+            InfoRead::Only(fields) => fields.contains(&field),
+        }
+    }
+}
+
 /// A reinforcement-learning environment.
 ///
 /// Observations and per-step info are written into caller-owned rows (see [`ObsMut`]) so that a
@@ -63,6 +81,9 @@ pub trait Env: Send {
 
     /// Advance one step. `info` is a row of `info_space`.
     fn step(&mut self, action: Action, obs: &mut ObsMut, info: &mut ObsMut) -> Step;
+
+    /// Which info fields are read from now on (all, until this is called).
+    fn select_info(&mut self, _read: &InfoRead) {}
 
     /// Metrics of the episode that has just ended; called before the automatic reset.
     fn episode_metrics(&self) -> Vec<Metric> {

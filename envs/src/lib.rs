@@ -33,7 +33,7 @@ mod seeding;
 mod space;
 mod vec_env;
 
-pub use env::{Action, Env, EnvError, Metric, SnapshotError, Step};
+pub use env::{Action, Env, EnvError, InfoRead, Metric, SnapshotError, Step};
 pub use seeding::{env_seed, splitmix64};
 pub use space::{
     gather_rows, ActionSpace, Buffer, DType, FieldMut, FieldSpec, ObsBatch, ObsMut, ObsSpace,

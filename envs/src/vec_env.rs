@@ -1,6 +1,6 @@
 //! Many envs stepped together, on worker threads, with automatic reset.
 
-use crate::env::{Action, Env, EnvError, Metric, SnapshotError};
+use crate::env::{Action, Env, EnvError, InfoRead, Metric, SnapshotError};
 use crate::seeding::env_seed;
 use crate::space::{ActionSpace, FieldMut, ObsBatch, ObsMut, ObsSpace};
 
@@ -202,6 +202,12 @@ impl VecEnv {
     /// Episodes that ended in the last step.
     pub fn finished(&self) -> &[EpisodeRecord] {
         &self.finished
+    }
+    /// Tell every env which info fields are read ([`Env::select_info`]).
+    pub fn select_info(&mut self, read: &InfoRead) {
+        for slot in &mut self.slots {
+            slot.env.select_info(read);
+        }
     }
     /// Direct access to env `i`, e.g. to change its settings between curriculum stages.
     pub fn env_mut(&mut self, i: usize) -> &mut dyn Env {

@@ -2,8 +2,8 @@
 //! the observation the step was taken from, and `target_risk` ahead is the future the env then
 //! produces when the robot walks ahead.
 
-use hwmrl_envs::nav::{labels, NavConfig, NavEnv, ObstacleConfig, ObstaclePreset};
-use hwmrl_envs::{Action, Env, ObsBatch};
+use hwmrl_envs::nav::{labels, LocalMapConfig, NavConfig, NavEnv, ObstacleConfig, ObstaclePreset};
+use hwmrl_envs::{Action, Env, InfoRead, ObsBatch};
 use rand::{Rng, SeedableRng};
 
 fn cfg(preset: ObstaclePreset) -> NavConfig {
@@ -104,42 +104,62 @@ fn target_risk_ahead_foresees_the_walk_ahead() {
     );
 }
 
-/// Evaluations skip the target labels: the same dense episode gives the same observations,
-/// rewards and `reach`, and zero target labels where training's are not all zero.
+/// A consumer that reads fewer info fields (`Env::select_info`) gets the same dense episode:
+/// the same observations, rewards and read fields, and zeros in the searched labels it does
+/// not read, where the full env's are not all zero.
 #[test]
-fn skipped_target_labels_are_zero_and_change_nothing_else() {
-    let c = cfg(ObstaclePreset::Dense);
-    let skip = NavConfig {
-        skip_target_labels: true,
-        ..c.clone()
+fn unread_labels_are_zero_and_change_nothing_else() {
+    let c = NavConfig {
+        local_map: LocalMapConfig {
+            cells: 8,
+            ..Default::default()
+        },
+        ..cfg(ObstaclePreset::Dense)
     };
-    let (mut a, mut b) = (NavEnv::new(&c).unwrap(), NavEnv::new(&skip).unwrap());
-    let mut obs = [a.observation_space(), b.observation_space()].map(|s| ObsBatch::zeros(s, 1));
-    let mut info = [a.info_space(), b.info_space()].map(|s| ObsBatch::zeros(s, 1));
-    a.reset(Some(9), &mut obs[0].row_mut(0)).unwrap();
-    b.reset(Some(9), &mut obs[1].row_mut(0)).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
-    let mut labelled = 0.0;
-    for _ in 0..60 {
-        let action = Action::Discrete(rng.random_range(1..4));
-        let [o0, o1] = &mut obs;
-        let [i0, i1] = &mut info;
-        let (s0, s1) = (
-            a.step(action, &mut o0.row_mut(0), &mut i0.row_mut(0)),
-            b.step(action, &mut o1.row_mut(0), &mut i1.row_mut(0)),
+    let searched = ["reach", "target_reach", "target_risk", "local_map"];
+    for read in [
+        vec![],
+        vec!["reach"],
+        vec!["target_reach", "target_risk"],
+        vec!["local_map", "d_obs"],
+    ] {
+        let (mut a, mut b) = (NavEnv::new(&c).unwrap(), NavEnv::new(&c).unwrap());
+        b.select_info(&InfoRead::Only(read.clone()));
+        let mut obs = [a.observation_space(), b.observation_space()].map(|s| ObsBatch::zeros(s, 1));
+        let mut info = [a.info_space(), b.info_space()].map(|s| ObsBatch::zeros(s, 1));
+        a.reset(Some(9), &mut obs[0].row_mut(0)).unwrap();
+        b.reset(Some(9), &mut obs[1].row_mut(0)).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let mut unread_sum = 0.0;
+        for _ in 0..60 {
+            let action = Action::Discrete(rng.random_range(1..4));
+            let [o0, o1] = &mut obs;
+            let [i0, i1] = &mut info;
+            let (s0, s1) = (
+                a.step(action, &mut o0.row_mut(0), &mut i0.row_mut(0)),
+                b.step(action, &mut o1.row_mut(0), &mut i1.row_mut(0)),
+            );
+            assert_eq!((s0.reward, s0.done()), (s1.reward, s1.done()));
+            if s0.done() {
+                break;
+            }
+            for f in 0..o0.fields.len() {
+                assert_eq!(o0.fields[f].to_f32(), o1.fields[f].to_f32());
+            }
+            for spec in &a.info_space().fields {
+                let name = spec.name.as_str();
+                let (full, fewer) = (field(&a, i0, name), field(&b, i1, name));
+                if read.contains(&name) || !searched.contains(&name) {
+                    assert_eq!(full, fewer, "{name} with {read:?}");
+                } else {
+                    unread_sum += full.iter().sum::<f32>();
+                    assert!(fewer.iter().all(|&v| v == 0.0), "{name} with {read:?}");
+                }
+            }
+        }
+        assert!(
+            unread_sum > 0.0,
+            "the full env's unread labels are all zero ({read:?})"
         );
-        assert_eq!((s0.reward, s0.done()), (s1.reward, s1.done()));
-        if s0.done() {
-            break;
-        }
-        for f in 0..o0.fields.len() {
-            assert_eq!(o0.fields[f].to_f32(), o1.fields[f].to_f32());
-        }
-        assert_eq!(field(&a, i0, "reach"), field(&b, i1, "reach"));
-        for name in ["target_reach", "target_risk"] {
-            labelled += field(&a, i0, name).iter().sum::<f32>();
-            assert!(field(&b, i1, name).iter().all(|&v| v == 0.0), "{name}");
-        }
     }
-    assert!(labelled > 0.0, "training's target labels are not all zero");
 }

@@ -8,7 +8,7 @@
 //! them on the stored rows for the update.
 
 use burn::prelude::*;
-use hwmrl_envs::{Actions, Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
+use hwmrl_envs::{Actions, Buffer, DType, FieldSpec, InfoRead, ObsBatch, ObsSpace};
 
 use super::config::HwmConfig;
 use super::consistency::consistency_loss;
@@ -26,7 +26,8 @@ use super::policy::{HighHead, LowHead};
 use super::safety::{feasibility_error, Adapt, AdaptiveWeights, RiskErrors};
 use super::trace::TraceStep;
 use crate::agent::{
-    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, RolloutView, TrainBatch,
+    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, Phase, RolloutView,
+    TrainBatch,
 };
 use crate::distribution::{log_prob_entropy, reborrow};
 use crate::encoder::Encoder;
@@ -54,6 +55,11 @@ pub(super) fn f32s(batch: &ObsBatch, i: usize) -> Vec<f32> {
 }
 
 impl HwmAgent {
+    /// Eq. 8 with `adapt: errors` grades the local model's predictions while acting.
+    fn grades_online(&self) -> bool {
+        self.cfg.adapt == Adapt::Errors && self.local.is_some()
+    }
+
     pub fn new(cfg: &HwmConfig, spaces: &Spaces, device: &Device) -> Result<Self, HwmError> {
         let layout = Layout::find(cfg, spaces)?;
         let encoder = Encoder::new(&cfg.encoder, &spaces.obs, device)?;
@@ -407,6 +413,17 @@ impl Agent for HwmAgent {
         self.cfg.aux_loss_names()
     }
 
+    /// Every label to train; while acting, the ones eq. 8 grades with (`observe`).
+    fn info_read(&self, phase: Phase) -> InfoRead {
+        match phase {
+            Phase::Training => InfoRead::All,
+            Phase::Acting if self.grades_online() => {
+                InfoRead::Only(vec!["contact_moving", "d_obs", "reach"])
+            }
+            Phase::Acting => InfoRead::Only(vec![]),
+        }
+    }
+
     fn extras_space(&self) -> ObsSpace {
         self.extras.clone()
     }
@@ -443,7 +460,7 @@ impl Agent for HwmAgent {
     /// Eq. 8 with `adapt: errors`: grade the predictions made for the step just taken (q̂) and
     /// the one K steps ago (r̂) against their labels ([`super::safety`]).
     fn observe(&self, info: &ObsBatch, memory: &mut HwmMemory) {
-        if self.cfg.adapt != Adapt::Errors || self.local.is_none() {
+        if !self.grades_online() {
             return;
         }
         let contact = f32s(info, self.layout.contact_moving);

@@ -15,11 +15,11 @@ pub mod head;
 
 use burn::prelude::*;
 use hwmrl_envs::check::{within, Invalid};
-use hwmrl_envs::{Actions, Buffer, ObsBatch};
+use hwmrl_envs::{Actions, Buffer, InfoRead, ObsBatch};
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{
-    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, TrainBatch,
+    Act, ActMode, Agent, Evaluation, HeadAct, HeadEval, HeadSpec, Memory, Phase, TrainBatch,
 };
 use crate::encoder::{EncoderConfig, EncoderError, ObsFields};
 use crate::mapping::{goal_position, navigate, project, Body, MapConfig, MapMemory, Pose};
@@ -160,6 +160,14 @@ impl Agent for SemanticMapAgent {
 
     fn aux_loss_names(&self) -> Vec<&'static str> {
         vec!["sem"]
+    }
+
+    /// The semantic head's label, only to train.
+    fn info_read(&self, phase: Phase) -> InfoRead {
+        match phase {
+            Phase::Training => InfoRead::Only(vec!["semantic"]),
+            Phase::Acting => InfoRead::Only(vec![]),
+        }
     }
 
     fn new_memory(&self, num_envs: usize) -> MapMemory {

@@ -2,11 +2,11 @@
 //! auxiliary predictions read off the same GRU state, trained by `hwm`'s losses on `hwm`'s labels.
 
 use burn::prelude::*;
-use hwmrl_envs::{Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
+use hwmrl_envs::{Buffer, DType, FieldSpec, InfoRead, ObsBatch, ObsSpace};
 
 use super::config::SingleWmConfig;
 use super::predictions::Predictions;
-use crate::agent::{Act, ActMode, Agent, Evaluation, HeadSpec, RolloutView, TrainBatch};
+use crate::agent::{Act, ActMode, Agent, Evaluation, HeadSpec, Phase, RolloutView, TrainBatch};
 use crate::distribution::log_prob_entropy;
 use crate::encoder::EncoderError;
 use crate::gru::Hidden;
@@ -158,6 +158,14 @@ impl Agent for SingleWmAgent {
 
     fn aux_loss_names(&self) -> Vec<&'static str> {
         self.cfg.aux_loss_names()
+    }
+
+    /// The fields its losses' labels come from, only to train.
+    fn info_read(&self, phase: Phase) -> InfoRead {
+        match phase {
+            Phase::Training => InfoRead::Only(vec!["semantic", "reach", "contact_moving", "d_obs"]),
+            Phase::Acting => InfoRead::Only(vec![]),
+        }
     }
 
     /// `ppo_e2e`'s `h0` and z_t, the state after the step (the future-latent targets).

@@ -1,7 +1,9 @@
 //! A tiny synthetic navigation rollout with the nav env's field names, for the agent tests:
 //! the robot drives straight along x; every 7th step is a moving-obstacle contact.
 
-use hwmrl_envs::{gather_rows, ActionSpace, Buffer, DType, FieldSpec, ObsBatch, ObsSpace};
+use hwmrl_envs::{
+    gather_rows, ActionSpace, Buffer, DType, FieldSpec, InfoRead, ObsBatch, ObsSpace,
+};
 use rand::SeedableRng;
 
 use hwmrl_agents::agent::{ActMode, Agent, RolloutView, TrainBatch};
@@ -167,6 +169,31 @@ pub fn rollout<A: Agent>(
     envs: usize,
     episode: usize,
 ) -> (TrainBatch, Vec<Vec<f32>>) {
+    rollout_reading(agent, spaces, steps, envs, episode, &InfoRead::All)
+}
+
+/// Zero the info fields `read` leaves out, as an env that skips their labels does.
+pub fn zero_unread(info: &mut ObsBatch, space: &ObsSpace, read: &InfoRead) {
+    for (spec, field) in space.fields.iter().zip(&mut info.fields) {
+        if !read.reads(&spec.name) {
+            match field {
+                Buffer::F32(v) => v.fill(0.0),
+                Buffer::U8(v) => v.fill(0),
+                Buffer::U16(v) => v.fill(0),
+            }
+        }
+    }
+}
+
+/// As [`rollout`], the info fields `read` leaves out zeroed.
+pub fn rollout_reading<A: Agent>(
+    agent: &A,
+    spaces: &Spaces,
+    steps: usize,
+    envs: usize,
+    episode: usize,
+    read: &InfoRead,
+) -> (TrainBatch, Vec<Vec<f32>>) {
     let mut rng = rand_chacha_free_rng();
     let mut memory = agent.new_memory(envs);
     let (mut obs, mut info, mut extras, mut starts) =
@@ -175,7 +202,8 @@ pub fn rollout<A: Agent>(
     let mut log_probs: Vec<Vec<f32>> = vec![Vec::new(); agent.heads().len()];
     let mut acted: Vec<Vec<bool>> = vec![Vec::new(); agent.heads().len()];
     for t in 0..steps {
-        let (o, i) = step(spaces, envs, t);
+        let (o, mut i) = step(spaces, envs, t);
+        zero_unread(&mut i, &spaces.info, read);
         let s = vec![t % episode == 0; envs];
         let act = agent.act(&o, &s, &mut memory, ActMode::Sample(&mut rng));
         for (h, a) in act.heads.iter().enumerate() {

@@ -256,11 +256,6 @@ pub struct NavConfig {
     /// and `target_risk` (eq. 4 within `risk_k` steps when walking straight to it) label; empty
     /// (the default) leaves both fields out.
     pub target_rings: Vec<f32>,
-    /// Leave `target_reach` and `target_risk` at zero: set by evaluations, since only a
-    /// training loss reads them and their searches are a sixth of an evaluation's time. Not a
-    /// config key.
-    #[serde(skip)]
-    pub skip_target_labels: bool,
     /// The ground-truth egocentric occupancy patch `neural_slam`'s mapper learns (info field
     /// `local_map`; see [`super::local_map`]); off by default.
     pub local_map: LocalMapConfig,
@@ -308,7 +303,6 @@ impl Default for NavConfig {
             risk_k: 5,
             risk_tau_d: 0.3,
             target_rings: Vec::new(),
-            skip_target_labels: false,
             local_map: LocalMapConfig::default(),
             reward: RewardConfig::default(),
             noise: NoiseConfig::default(),

@@ -33,7 +33,8 @@
 //! `local_map` `[2, P, P]` u8 (occupied, visible: the static scene in front of the robot, see
 //! [`local_map`]).
 //! `semantic`, `reach`, the target labels and `local_map` describe the observation the action was taken
-//! from; the others are the step's outcome.
+//! from; the others are the step's outcome. `reach`, the target labels and `local_map` cost
+//! searches: a consumer that reads none of them ([`Env::select_info`]) gets zeros instead.
 //!
 //! Frames: the floor plane is (x, y) in metres, heading counter-clockwise from +x; "robot frame"
 //! is x ahead, y left. Rapier is y-up, so floor point (x, y) at height z is rapier (x, z, y).
@@ -73,7 +74,7 @@ pub use tools::render_to_dir;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::{Action, ActionSpace, Env, EnvError, Metric, ObsMut, ObsSpace, Step};
+use crate::{Action, ActionSpace, Env, EnvError, InfoRead, Metric, ObsMut, ObsSpace, Step};
 use episode::EpisodeSpec;
 use geom::{from_heading, wrap_angle, Vec2};
 use metrics::EpisodeStats;
@@ -182,6 +183,33 @@ pub struct NavEnv {
     target_xy: Vec<f32>,
     /// Index of the `local_map` info field, when the config has it.
     local_map_field: Option<usize>,
+    /// Which of the searched labels are read.
+    labelled: Labelled,
+}
+
+/// The labels that cost a search, and whether some consumer reads each.
+#[derive(Clone, Copy, Debug)]
+struct Labelled {
+    reach: bool,
+    /// `target_reach` and `target_risk` (one search serves both).
+    targets: bool,
+    local_map: bool,
+}
+
+impl Labelled {
+    const ALL: Labelled = Labelled {
+        reach: true,
+        targets: true,
+        local_map: true,
+    };
+
+    fn of(read: &InfoRead) -> Self {
+        Labelled {
+            reach: read.reads("reach"),
+            targets: read.reads("target_reach") || read.reads("target_risk"),
+            local_map: read.reads("local_map"),
+        }
+    }
 }
 
 /// The robot-frame (x, y) of every ring target, flat.
@@ -246,6 +274,7 @@ impl NavEnv {
             semantic: Vec::new(),
             labels: ObsLabels::default(),
             target_xy: target_xy(cfg),
+            labelled: Labelled::ALL,
         })
     }
 
@@ -440,49 +469,55 @@ impl NavEnv {
         self.label_current();
     }
 
-    /// The current observation's `reach` and, with `target_rings`, its target labels.
+    /// The current observation's `reach`, target labels (with `target_rings`) and
+    /// `local_map`, those that are read.
     fn label_current(&mut self) {
-        let (cfg, labels) = (&self.cfg, &mut self.labels);
+        let (cfg, labels, read) = (&self.cfg, &mut self.labels, self.labelled);
         let w = self.world.as_mut().expect("a world is built");
         let ep = self.ep.as_mut().expect("an episode is running");
         let discs: Vec<Disc> = ep.pedestrians.iter().map(|p| p.disc).collect();
-        if cfg.reach_with_obstacles {
-            let blocked: Vec<(Vec2, f32)> = discs.iter().map(|d| (d.pos, d.radius)).collect();
-            w.grid.set_obstacles(&blocked);
-        }
+        let rings: &[f32] = if read.targets { &cfg.target_rings } else { &[] };
         // `reach` and the rings in one search.
-        let rings: &[f32] = if cfg.skip_target_labels {
-            &[]
-        } else {
-            &cfg.target_rings
-        };
-        let mut dists = vec![cfg.reach_distance];
-        dists.extend(rings);
+        let dists: Vec<f32> = read
+            .reach
+            .then_some(cfg.reach_distance)
+            .into_iter()
+            .chain(rings.iter().copied())
+            .collect();
         let mut reach = vec![0.0; 8 * dists.len()];
-        let detour = cfg.reach_budget() - cfg.reach_distance;
-        let with_obstacles = cfg.reach_with_obstacles;
-        labels::reach_rings(
-            &w.grid,
-            ep.pos,
-            ep.heading,
-            &dists,
-            detour,
-            with_obstacles,
-            &mut reach,
-        );
-        if let Some(bare) = &w.bare_grid {
-            let view = local_map::View {
-                hfov: cfg.hfov_degrees.to_radians(),
-                range: cfg.depth_max,
-            };
-            let lm = &cfg.local_map;
-            labels.local_map.resize(2 * lm.cells * lm.cells, 0);
-            local_map::write(bare, ep.pos, ep.heading, view, lm, &mut labels.local_map);
+        if !dists.is_empty() {
+            if cfg.reach_with_obstacles {
+                let blocked: Vec<(Vec2, f32)> = discs.iter().map(|d| (d.pos, d.radius)).collect();
+                w.grid.set_obstacles(&blocked);
+            }
+            let detour = cfg.reach_budget() - cfg.reach_distance;
+            labels::reach_rings(
+                &w.grid,
+                ep.pos,
+                ep.heading,
+                &dists,
+                detour,
+                cfg.reach_with_obstacles,
+                &mut reach,
+            );
         }
-        labels.reach.copy_from_slice(&reach[..8]);
+        let lm = &cfg.local_map;
+        labels.local_map.resize(2 * lm.cells * lm.cells, 0);
+        match w.bare_grid.as_ref().filter(|_| read.local_map) {
+            Some(bare) => {
+                let view = local_map::View {
+                    hfov: cfg.hfov_degrees.to_radians(),
+                    range: cfg.depth_max,
+                };
+                local_map::write(bare, ep.pos, ep.heading, view, lm, &mut labels.local_map);
+            }
+            None => labels.local_map.fill(0),
+        }
+        let (sectors, targets) = reach.split_at(if read.reach { 8 } else { 0 });
+        labels.reach = sectors.try_into().unwrap_or_default();
         let n = 8 * cfg.target_rings.len();
         labels.target_reach.clear();
-        labels.target_reach.extend_from_slice(&reach[8..]);
+        labels.target_reach.extend_from_slice(targets);
         labels.target_reach.resize(n, 0.0);
         labels.target_risk.clear();
         labels.target_risk.resize(n, 0.0);
@@ -627,6 +662,11 @@ impl Env for NavEnv {
     }
     fn info_space(&self) -> &ObsSpace {
         &self.info_space
+    }
+
+    /// Takes effect from the next observation on.
+    fn select_info(&mut self, read: &InfoRead) {
+        self.labelled = Labelled::of(read);
     }
 
     /// [`NavEnv::try_reset`], its error wrapped for the generic API.
