@@ -202,19 +202,20 @@ impl WithAgent for Episodes<'_> {
             Some(c) => checkpoint::load_model(c, agent)?,
             None => agent,
         };
-        self.venv.select_info(&agent.info_read(Phase::Acting));
-        self.venv.reset(self.opts.seed)?;
         play(&agent, &mut self.venv, self.opts)
     }
 }
 
-/// Play `opts.episodes` episodes of `agent` on `venv` (already reset), spread evenly over
-/// its envs, from fresh agent memory.
+/// Play `opts.episodes` episodes of `agent` on `venv`, spread evenly over its envs, from a
+/// reset at `opts.seed` (the envs told which info fields acting reads, so they skip the
+/// other labels) and fresh agent memory.
 pub fn play<A: Agent>(
     agent: &A,
     venv: &mut VecEnv,
     opts: EvalOptions,
 ) -> Result<Results, TrainError> {
+    venv.select_info(&agent.info_read(Phase::Acting));
+    venv.reset(opts.seed)?;
     let n = venv.num_envs();
     let targets: Vec<usize> = (0..n).map(|i| (opts.episodes + i) / n).collect();
     let mut counts = vec![0usize; n];

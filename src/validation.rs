@@ -16,7 +16,7 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use hwmrl_agents::{Agent, Phase};
+use hwmrl_agents::Agent;
 use hwmrl_envs::nav::{ObstaclePreset, Split};
 
 use crate::config::{Curriculum, EnvConfig, ValidationConfig};
@@ -102,8 +102,6 @@ fn play_scenario<A: Agent>(
     cfg: &ValidationConfig,
 ) -> Result<EvalReport, TrainError> {
     let mut venv = make_vec_env(env)?;
-    venv.select_info(&agent.info_read(Phase::Acting));
-    venv.reset(cfg.seed)?;
     let opts = EvalOptions::greedy(cfg.episodes, cfg.seed);
     Ok(EvalReport::new(
         play(agent, &mut venv, opts)?,

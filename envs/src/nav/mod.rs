@@ -197,12 +197,6 @@ struct Labelled {
 }
 
 impl Labelled {
-    const ALL: Labelled = Labelled {
-        reach: true,
-        targets: true,
-        local_map: true,
-    };
-
     fn of(read: &InfoRead) -> Self {
         Labelled {
             reach: read.reads("reach"),
@@ -274,7 +268,7 @@ impl NavEnv {
             semantic: Vec::new(),
             labels: ObsLabels::default(),
             target_xy: target_xy(cfg),
-            labelled: Labelled::ALL,
+            labelled: Labelled::of(&InfoRead::All),
         })
     }
 
