@@ -5,11 +5,14 @@ Each episode is a success (STOP within the success distance of the goal, by the 
 `geo_dist`), a STOP away from the goal, or a time-out; the failures are split by whether a
 pedestrian stayed beside the robot at the end ("near": `d_obs` below --near metres on at least
 --hold of the last --window steps). Also counted: episodes with a moving contact. (The oracle's
-own reasons, `cut_off` and `yielded`, are scripts/oracle_failures.py's.)
+own reasons, `cut_off` and `yielded`, are scripts/oracle_failures.py's.) With --contacts, how
+the contacts went: their onsets and length, the actions taken in contact and in the steps
+before an onset, and for `hwm` traces the local model's risk straight ahead (`risk_dirs[0]`)
+on the step before an onset against its mean over all steps.
 
     hwmrl eval --run-dir RUN --split val --scenario dense --episodes 200 --seed 1000 \
         --trace dense.jsonl --json > dense.json
-    scripts/nav_failures.py dense.jsonl [--episodes]
+    scripts/nav_failures.py dense.jsonl [--episodes] [--contacts]
 """
 import argparse
 import collections
@@ -26,6 +29,41 @@ def episodes(path):
                 continue
             eps.setdefault((r["env"], r["episode"]), []).append(r)
     return eps
+
+
+ACTIONS = ["stop", "forward", "left", "right"]
+
+
+def contacts(eps, before=3):
+    """Onsets of moving contact, steps in contact, and the actions around them."""
+    onsets, steps, total = 0, 0, 0
+    during, lead = collections.Counter(), collections.Counter()
+    risk_before, risk_all = [], []
+    for rs in eps.values():
+        for i, r in enumerate(rs):
+            total += 1
+            ahead = (r.get("risk_dirs") or [None])[0]
+            if ahead is not None:
+                risk_all.append(ahead)
+            if r.get("contact_moving", 0) <= 0:
+                continue
+            steps += 1
+            during[ACTIONS[r["action"]]] += 1
+            if i > 0 and rs[i - 1].get("contact_moving", 0) <= 0:
+                onsets += 1
+                lead.update(ACTIONS[q["action"]] for q in rs[max(0, i - before):i])
+                prev = (rs[i - 1].get("risk_dirs") or [None])[0]
+                if prev is not None:
+                    risk_before.append(prev)
+    print(f"  steps in moving contact: {steps} of {total}, {onsets} onsets"
+          + (f", {steps / onsets:.1f} steps each" if onsets else ""))
+    share = lambda c: ", ".join(f"{k} {v / max(1, sum(c.values())):.2f}" for k, v in c.most_common())
+    print(f"  actions in contact: {share(during)}")
+    print(f"  actions in the {before} steps before an onset: {share(lead)}")
+    if risk_before:
+        mean = lambda v: sum(v) / len(v)
+        print(f"  risk ahead on the step before an onset: {mean(risk_before):.3f} "
+              f"(all steps: {mean(risk_all):.3f})")
 
 
 def ending(rs, a):
@@ -49,11 +87,13 @@ def main():
     ap.add_argument("--window", type=int, default=20)
     ap.add_argument("--hold", type=int, default=15)
     ap.add_argument("--episodes", action="store_true", help="one line per failed episode")
+    ap.add_argument("--contacts", action="store_true", help="how the moving contacts went")
     a = ap.parse_args()
     kinds = collections.Counter()
     contact = 0
     failed = []
-    for key, rs in episodes(a.trace).items():
+    eps = episodes(a.trace)
+    for key, rs in eps.items():
         kind = ending(rs, a)
         kinds[kind] += 1
         touched = any(r.get("contact_moving", 0) > 0 for r in rs)
@@ -65,6 +105,8 @@ def main():
     for k, v in sorted(kinds.items()):
         print(f"  {k}: {v} ({v / total:.3f})")
     print(f"  with a moving contact: {contact} ({contact / total:.3f})")
+    if a.contacts:
+        contacts(eps)
     if a.episodes:
         for row in failed:
             print(row)
