@@ -46,6 +46,9 @@ methods:
     config: configs/hwm_nav.yaml
   - name: ppo_ent_linear
     config: configs/dev/ppo_ent_linear.yaml
+  # hwm_nav.yaml with the risk shield at weight 4 (`--only 'shield4/*'`).
+  - name: shield4
+    config: configs/dev/hwm_shield4.yaml
 reference: ppo_e2e
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).
