@@ -272,20 +272,24 @@ pub(super) fn row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))
 }
 
-/// `0.752 ± 0.023 [±0.029, p 0.012]` (with `decimals` 3); the reference has no p.
+/// `0.752 ± 0.023 [±0.029, p 0.012]` (with `decimals` 3); the reference has no p. A single
+/// seed has no SD: `0.695 ± – [±–, p –]`.
 fn format_entry(e: &Entry, reference: bool, decimals: usize) -> String {
     let ci = if e.summary.ci95.is_finite() {
         format!("±{:.decimals$}", e.summary.ci95)
     } else {
         "±–".into()
     };
+    let sd = match e.summary.n {
+        0 | 1 => "–".into(),
+        _ => format!("{:.decimals$}", e.summary.sd),
+    };
     let p = match (reference, &e.welch) {
         (true, _) => String::new(),
         (false, Some(w)) => format!(", p {}", format_p(w.p_two_sided)),
         (false, None) => ", p –".into(),
     };
-    let (mean, sd) = (e.summary.mean, e.summary.sd);
-    format!("{mean:.decimals$} ± {sd:.decimals$} [{ci}{p}]")
+    format!("{:.decimals$} ± {sd} [{ci}{p}]", e.summary.mean)
 }
 
 pub(super) fn format_p(p: f64) -> String {
@@ -351,4 +355,24 @@ fn cells_table(spec: &ExperimentSpec, results: &Collected) -> String {
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stats::summarize;
+
+    #[test]
+    fn a_single_seed_has_a_mean_and_no_spread() {
+        let one = Entry {
+            summary: summarize(&[0.695]),
+            welch: None,
+        };
+        assert_eq!(format_entry(&one, false, 3), "0.695 ± – [±–, p –]");
+        let two = Entry {
+            summary: summarize(&[0.7, 0.8]),
+            welch: None,
+        };
+        assert_eq!(format_entry(&two, true, 3), "0.750 ± 0.071 [±0.635]");
+    }
 }
