@@ -103,6 +103,11 @@ agent:
   high_period: 10
   blocked_below: 0.2
   prune_candidates: false
+  low_reads_local_state: false
+  risk_shield: 2.0
+  risk_shield_relative: false
+  stop_gate: false
+  goal_bias: 0.0
   adapt: surprise
   alpha0: 1.0
   beta0: 1.0
@@ -134,7 +139,9 @@ trainer:
   clip_schedule: constant
   clip_range_vf: null
   ent_coef: 0.03
-  head_ent_coef: {}
+  head_ent_coef:
+    high: 0.0
+  ent_schedule: linear
   vf_coef: 0.5
   max_grad_norm: 0.5
   target_kl: null
@@ -169,7 +176,7 @@ curriculum:
           preset: dense
     until: null
 loss_weights:
-  cons: 0.1
+  cons: 0.0
   latent: 0.1
   reach: 0.5
   risk: 0.5
