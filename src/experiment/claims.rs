@@ -43,13 +43,16 @@ impl Verdict {
         })
     }
 
-    pub fn text(self) -> &'static str {
-        match self {
-            Verdict::Holds => "holds (p < 0.05)",
-            Verdict::SameOrder => "same order, not significant",
-            Verdict::Opposite => "opposite order, not significant",
-            Verdict::Contradicted => "contradicted (p < 0.05)",
-            Verdict::Equal => "equal here",
+    /// `tested`: whether there was a p (fewer than two seeds, or no spread, leave none).
+    pub fn text(self, tested: bool) -> &'static str {
+        match (self, tested) {
+            (Verdict::Holds, _) => "holds (p < 0.05)",
+            (Verdict::SameOrder, true) => "same order, not significant",
+            (Verdict::SameOrder, false) => "same order, untested",
+            (Verdict::Opposite, true) => "opposite order, not significant",
+            (Verdict::Opposite, false) => "opposite order, untested",
+            (Verdict::Contradicted, _) => "contradicted (p < 0.05)",
+            (Verdict::Equal, _) => "equal here",
         }
     }
 }
@@ -84,7 +87,7 @@ pub fn table(spec: &ExperimentSpec, results: &Collected, family: &str) -> String
                     [
                         format!("{:.3} vs {:.3}", r.summary.mean, e.summary.mean),
                         p.map_or("–".into(), format_p),
-                        verdict.map_or("–", Verdict::text).to_string(),
+                        verdict.map_or("–", |v| v.text(p.is_some())).to_string(),
                     ]
                 }
                 None => ["–".into(), "–".into(), "not measured yet".into()],
@@ -151,5 +154,9 @@ mod tests {
                 "{paper:?} {ours:?} {p:?}"
             );
         }
+        // Without a p (one seed) an order is reported as untested, not as "not significant".
+        let one_seed = Verdict::of(paper, (0.7, 0.6), None).unwrap();
+        assert_eq!(one_seed.text(false), "same order, untested");
+        assert_eq!(one_seed.text(true), "same order, not significant");
     }
 }
