@@ -231,7 +231,7 @@ pub struct Cnn {
 
 impl Cnn {
     /// The CNN and its flattened output size for `h`×`w` inputs.
-    fn new(backbone: Backbone, h: usize, w: usize, device: &Device) -> (Self, usize) {
+    pub fn new(backbone: Backbone, h: usize, w: usize, device: &Device) -> (Self, usize) {
         match backbone {
             Backbone::SmallCnn => {
                 let chans = [(4, 16), (16, 32), (32, 32)];
@@ -268,7 +268,8 @@ impl Cnn {
         }
     }
 
-    fn forward(&self, mut x: Tensor<4>) -> Tensor<2> {
+    /// The flattened features of `x` [batch, 4, h, w].
+    pub fn forward(&self, mut x: Tensor<4>) -> Tensor<2> {
         for c in &self.convs {
             x = conv_layer(c, x, Nonlinearity::Relu);
         }
