@@ -34,6 +34,15 @@ def episodes(path):
 ACTIONS = ["stop", "forward", "left", "right"]
 
 
+def in_contact(r):
+    return r.get("contact_moving", 0) > 0
+
+
+def risk_ahead(r):
+    """hwm's predicted risk straight ahead; None in other agents' traces."""
+    return (r.get("risk_dirs") or [None])[0]
+
+
 def contacts(eps, before=3):
     """Onsets of moving contact, steps in contact, and the actions around them."""
     onsets, steps, total = 0, 0, 0
@@ -42,19 +51,17 @@ def contacts(eps, before=3):
     for rs in eps.values():
         for i, r in enumerate(rs):
             total += 1
-            ahead = (r.get("risk_dirs") or [None])[0]
-            if ahead is not None:
-                risk_all.append(ahead)
-            if r.get("contact_moving", 0) <= 0:
+            if risk_ahead(r) is not None:
+                risk_all.append(risk_ahead(r))
+            if not in_contact(r):
                 continue
             steps += 1
             during[ACTIONS[r["action"]]] += 1
-            if i > 0 and rs[i - 1].get("contact_moving", 0) <= 0:
+            if i > 0 and not in_contact(rs[i - 1]):
                 onsets += 1
                 lead.update(ACTIONS[q["action"]] for q in rs[max(0, i - before):i])
-                prev = (rs[i - 1].get("risk_dirs") or [None])[0]
-                if prev is not None:
-                    risk_before.append(prev)
+                if risk_ahead(rs[i - 1]) is not None:
+                    risk_before.append(risk_ahead(rs[i - 1]))
     print(f"  steps in moving contact: {steps} of {total}, {onsets} onsets"
           + (f", {steps / onsets:.1f} steps each" if onsets else ""))
     share = lambda c: ", ".join(f"{k} {v / max(1, sum(c.values())):.2f}" for k, v in c.most_common())
@@ -96,7 +103,7 @@ def main():
     for key, rs in eps.items():
         kind = ending(rs, a)
         kinds[kind] += 1
-        touched = any(r.get("contact_moving", 0) > 0 for r in rs)
+        touched = any(in_contact(r) for r in rs)
         contact += touched
         if kind != "success":
             failed.append((key, kind, len(rs), rs[-1].get("geo_dist"), touched))

@@ -275,14 +275,12 @@ pub(super) fn row(cells: &[String]) -> String {
 /// `0.752 ± 0.023 [±0.029, p 0.012]` (with `decimals` 3); the reference has no p. A single
 /// seed has no SD: `0.695 ± – [±–, p –]`.
 fn format_entry(e: &Entry, reference: bool, decimals: usize) -> String {
-    let ci = if e.summary.ci95.is_finite() {
-        format!("±{:.decimals$}", e.summary.ci95)
-    } else {
-        "±–".into()
-    };
-    let sd = match e.summary.n {
-        0 | 1 => "–".into(),
-        _ => format!("{:.decimals$}", e.summary.sd),
+    let (sd, ci) = match e.summary.n {
+        0 | 1 => ("–".into(), "±–".into()),
+        _ => (
+            format!("{:.decimals$}", e.summary.sd),
+            format!("±{:.decimals$}", e.summary.ci95),
+        ),
     };
     let p = match (reference, &e.welch) {
         (true, _) => String::new(),
