@@ -170,7 +170,8 @@ fn protocol(name: &str, spec: &ExperimentSpec) -> String {
          Below a scenario's table, where its evaluations record them: the mean episode length, \
          the metres walked, the steps in contact with a pedestrian per metre walked and the \
          shares of episodes ended by a STOP away from the goal and by the time limit, since a \
-         policy that stops early or turns in place has a low CR too.\n",
+         policy that stops early or turns in place has a low CR too. An entry resting on \
+         fewer seeds than its row (a measure older result folders lack) says how many.\n",
         spec.reference()
     );
     s
@@ -262,7 +263,7 @@ fn method_cells(
     let mut cells = vec![label, format!("{n}/{}", spec.seeds.len())];
     for &measure in measures {
         let entry = results.entry(&m.name, reference, family, scenario, measure);
-        let text = entry.map(|e| format_entry(&e, is_ref, measure.decimals()));
+        let text = entry.map(|e| entry_cell(&e, is_ref, measure.decimals(), n));
         cells.push(text.unwrap_or_else(|| "–".into()));
     }
     cells
@@ -270,6 +271,18 @@ fn method_cells(
 
 pub(super) fn row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))
+}
+
+/// An entry in a row whose seed count is `row_seeds`: an entry resting on fewer seeds (a
+/// measure older result folders do not record) says how many, since its SD and interval are
+/// of those alone.
+fn entry_cell(e: &Entry, reference: bool, decimals: usize, row_seeds: usize) -> String {
+    let text = format_entry(e, reference, decimals);
+    match e.summary.n {
+        n if n == row_seeds => text,
+        1 => format!("{text} (1 seed)"),
+        n => format!("{text} ({n} seeds)"),
+    }
 }
 
 /// `0.752 ± 0.023 [±0.029, p 0.012]` (with `decimals` 3); the reference has no p. A single
@@ -372,5 +385,18 @@ mod tests {
             welch: None,
         };
         assert_eq!(format_entry(&two, true, 3), "0.750 ± 0.071 [±0.635]");
+    }
+
+    #[test]
+    fn an_entry_on_fewer_seeds_than_its_row_says_how_many() {
+        let two = Entry {
+            summary: summarize(&[0.7, 0.8]),
+            welch: None,
+        };
+        assert_eq!(entry_cell(&two, true, 3, 2), "0.750 ± 0.071 [±0.635]");
+        assert_eq!(
+            entry_cell(&two, true, 3, 5),
+            "0.750 ± 0.071 [±0.635] (2 seeds)"
+        );
     }
 }
