@@ -46,7 +46,10 @@ methods:
     config: configs/hwm_nav.yaml
   - name: ppo_ent_linear
     config: configs/dev/ppo_ent_linear.yaml
-  # hwm_nav.yaml with the risk shield at weight 4 (`--only 'shield4/*'`).
+  # hwm_nav.yaml with the risk shield at weight 4 (`--only 'shield4/*'`). Seed 0 was worse than
+  # ent_linear's on every preset (dense SR 0.740 / CR 0.250 against 0.745 / 0.165, mild 0.770 /
+  # 0.225 against 0.850 / 0.115), walking 25% further: trained with it, the policy learns
+  # around a fixed logit offset. Not run further.
   - name: shield4
     config: configs/dev/hwm_shield4.yaml
 reference: ppo_e2e
