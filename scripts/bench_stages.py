@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Training throughput per curriculum stage, A/B between hwmrl builds (issue 17's benchmark).
 
-    scripts/bench_stages.py --bin before=PATH --bin after=target/release/hwmrl \\
+    scripts/bench_stages.py --bin before=PATH[@DIR] --bin after=target/release/hwmrl \\
         [--config configs/hwm_nav.yaml --config configs/ppo_nav.yaml] \\
         [--stages static,mild,dense] [--updates 200] [--rounds 2] [--skip 5] [--json OUT]
 
@@ -10,7 +10,10 @@ reversed every other round (ABBA), seed 0, `--updates N`, the stage's obstacle p
 first curriculum stage and TensorBoard off. Per run: env-steps/s is the median over its updates
 (after the first `--skip`, and only those still in the first stage) of steps / (rollout +
 update seconds); the phases are the medians of `time/env_s`, rollout − env (the agent's act)
-and `time/update_s`, in ms per update; CPU is the process's (user + sys) / wall. Printed per
+and `time/update_s`, in ms per update (builds that do not log `time/env_s` give the rollout
+whole); CPU is the process's (user + sys) / wall. A build given as PATH@DIR runs in DIR, so
+that `--config` paths name that checkout's own configs (an old build cannot read today's
+keys); the default DIR is the working directory. Printed per
 (config, stage, build): the median over rounds; per (config, stage) the ratio of every build to
 the first one, overall and per round. Run it on a machine nothing else runs on.
 """
@@ -26,7 +29,8 @@ import time
 from pathlib import Path
 
 
-def run_one(binary: str, config: str, stage: str, updates: int, run_dir: Path) -> dict:
+def run_one(binary: str, cwd: str | None, config: str, stage: str, updates: int,
+            run_dir: Path) -> dict:
     cmd = [
         binary, "train", "--config", config, "--seed", "0", "--updates", str(updates),
         "--run-dir", str(run_dir),
@@ -35,7 +39,7 @@ def run_one(binary: str, config: str, stage: str, updates: int, run_dir: Path) -
         "--set", "logging.progress=lines",
     ]
     start = time.monotonic()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.monotonic() - start
     if os.waitstatus_to_exitcode(status) != 0:
@@ -54,13 +58,22 @@ def summarise(rows: list[dict], skip: int) -> dict:
     if not kept:
         sys.exit("no update left in the first stage after --skip")
     med = lambda f: statistics.median(f(r, n) for r, n in kept)
-    return {
+    out = {
         "updates": len(kept),
         "steps_per_s": med(lambda r, n: n / (r["time/rollout_s"] + r["time/update_s"])),
-        "env_ms": 1e3 * med(lambda r, n: r["time/env_s"]),
-        "act_ms": 1e3 * med(lambda r, n: r["time/rollout_s"] - r["time/env_s"]),
+        "rollout_ms": 1e3 * med(lambda r, n: r["time/rollout_s"]),
         "update_ms": 1e3 * med(lambda r, n: r["time/update_s"]),
     }
+    if all("time/env_s" in r for r, _ in kept):
+        out["env_ms"] = 1e3 * med(lambda r, n: r["time/env_s"])
+        out["act_ms"] = 1e3 * med(lambda r, n: r["time/rollout_s"] - r["time/env_s"])
+    return out
+
+
+def phases(m: dict) -> str:
+    if "env_ms" in m:
+        return f"env / act / update {m['env_ms']:.0f} / {m['act_ms']:.0f} / {m['update_ms']:.0f}"
+    return f"rollout / update {m['rollout_ms']:.0f} / {m['update_ms']:.0f}"
 
 
 def main() -> None:
@@ -75,7 +88,11 @@ def main() -> None:
     args = ap.parse_args()
     if any("=" not in b for b in args.bin):
         ap.error("--bin takes NAME=PATH")
-    bins = [tuple(b.split("=", 1)) for b in args.bin]
+    bins = []
+    for b in args.bin:
+        name, path = b.split("=", 1)
+        path, _, cwd = path.partition("@")
+        bins.append((name, str(Path(path).resolve()), cwd or None))
     configs = args.config or ["configs/hwm_nav.yaml", "configs/ppo_nav.yaml"]
     stages = args.stages.split(",")
 
@@ -85,9 +102,9 @@ def main() -> None:
             order = bins if rnd % 2 == 0 else bins[::-1]
             for config in configs:
                 for stage in stages:
-                    for name, path in order:
+                    for name, path, cwd in order:
                         run_dir = Path(tmp) / f"{rnd}-{Path(config).stem}-{stage}-{name}"
-                        out = run_one(path, config, stage, args.updates, run_dir)
+                        out = run_one(path, cwd, config, stage, args.updates, run_dir)
                         s = summarise(out["rows"], args.skip) | {"cpu": out["cpu"]}
                         runs.append({"round": rnd, "config": config, "stage": stage,
                                      "build": name} | s)
@@ -103,13 +120,12 @@ def main() -> None:
         for stage in stages:
             print(f"{config} {stage}")
             base = of(config, stage, first)
-            for name, _ in bins:
+            for name, _, _ in bins:
                 rs = of(config, stage, name)
-                m = {k: statistics.median(r[k] for r in rs)
-                     for k in ("steps_per_s", "cpu", "env_ms", "act_ms", "update_ms")}
+                m = {k: statistics.median(r[k] for r in rs) for k in rs[0] if k not in
+                     ("round", "config", "stage", "build")}
                 line = (f"  {name}: {m['steps_per_s']:.0f} env-steps/s, CPU {100 * m['cpu']:.0f}%, "
-                        f"env / act / update {m['env_ms']:.0f} / {m['act_ms']:.0f} / "
-                        f"{m['update_ms']:.0f} ms per update")
+                        f"{phases(m)} ms per update")
                 if name != first:
                     by_round = [r["steps_per_s"] / b["steps_per_s"] for r, b in zip(rs, base)]
                     ratio = m["steps_per_s"] / statistics.median(b["steps_per_s"] for b in base)
