@@ -225,6 +225,12 @@ const CASES: &[Case] = &[
         expect: "agent.alpha0: must be in [0.5, 2], got 3",
     },
     Case {
+        name: "risk block threshold outside (0, 1)",
+        files: &[("exp.yaml", "agent:\n  name: hwm\n  risk_block: 1.0\n")],
+        args: &[],
+        expect: "exp.yaml:3: agent.risk_block: must be in (0, 1), got 1",
+    },
+    Case {
         name: "zero-width hidden layer",
         files: &[("exp.yaml", "agent: {name: mlp, hidden: [64, 0]}\n")],
         args: &[],

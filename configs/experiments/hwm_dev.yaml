@@ -52,6 +52,9 @@ methods:
   # around a fixed logit offset. Not run further.
   - name: shield4
     config: configs/dev/hwm_shield4.yaml
+  # hwm_nav.yaml with FORWARD masked where σ(r̂ ahead) > 0.9 (`--only 'block/*'`).
+  - name: block
+    config: configs/dev/hwm_block.yaml
 reference: ppo_e2e
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).

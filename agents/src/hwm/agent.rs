@@ -138,6 +138,9 @@ impl HwmAgent {
             f("alpha", 1),
             f("beta", 1),
         ];
+        if self.cfg.risk_block.is_some() {
+            fields.push(f("forward_blocked", 1));
+        }
         if self.cfg.global_model {
             fields.extend([
                 f("nodes", n * self.d_node()),
@@ -265,19 +268,24 @@ impl HwmAgent {
         let mut heads: Vec<HeadAct> = high.head.into_iter().collect();
         let action = low.action.clone();
         heads.push(low);
+        let mut diagnostics = vec![
+            ("alpha".into(), alpha),
+            ("beta".into(), beta),
+            ("risk_pred".into(), risk_pred),
+            ("feasibility_pred".into(), feas_pred),
+            ("subgoal_switch".into(), switch),
+            // The share of steps the low level steers for the goal itself.
+            ("subgoal_is_goal".into(), at_goal),
+        ];
+        if self.cfg.risk_block.is_some() {
+            let blocked = f32s(&extras, self.extra("forward_blocked"));
+            diagnostics.push(("forward_blocked".into(), blocked));
+        }
         Act {
             env_actions: Actions::Discrete(action),
             heads,
             extras,
-            diagnostics: vec![
-                ("alpha".into(), alpha),
-                ("beta".into(), beta),
-                ("risk_pred".into(), risk_pred),
-                ("feasibility_pred".into(), feas_pred),
-                ("subgoal_switch".into(), switch),
-                // The share of steps the low level steers for the goal itself.
-                ("subgoal_is_goal".into(), at_goal),
-            ],
+            diagnostics,
         }
     }
 
@@ -566,7 +574,11 @@ impl Agent for HwmAgent {
         if self.global.is_some() {
             heads.push(self.high_eval(batch, h.clone(), local.as_ref()));
         }
-        let (logits, value) = self.low_forward(h, subgoal, local.as_ref(), &batch.obs);
+        let blocked = match self.cfg.risk_block {
+            Some(_) => f32s(&batch.extras, self.extra("forward_blocked")),
+            None => Vec::new(),
+        };
+        let (logits, value) = self.low_forward(h, subgoal, local.as_ref(), &batch.obs, &blocked);
         if self.global.is_some() {
             let sub = f32s(&batch.extras, self.extra("subgoal"));
             // The high head's action is the current sub-goal node.

@@ -61,6 +61,11 @@ pub struct HwmConfig {
     /// from where risk is higher than elsewhere but leaves forward alone when every direction is
     /// equally risky (a pedestrian beside the robot waits for it: freezing then never ends).
     pub risk_shield_relative: bool,
+    /// The risk block: FORWARD masked where σ(r̂) of the probe straight ahead exceeds this
+    /// threshold, so the low level turns or waits instead. Unlike the shield's offset, a policy
+    /// cannot learn around a mask. The mask of each step is stored at act time, so the update
+    /// sees the policy that acted. `null` turns it off.
+    pub risk_block: Option<f32>,
     /// The low level may STOP only where its goal sensor reads at most the env's success
     /// distance ([`crate::stop_gate`]); without it agents learned to end episodes beside
     /// pedestrians, far from the goal.
@@ -117,6 +122,7 @@ impl Default for HwmConfig {
             low_reads_local_state: false,
             risk_shield: 0.0,
             risk_shield_relative: false,
+            risk_block: None,
             stop_gate: false,
             success_distance: hwmrl_envs::nav::NavConfig::default().success_distance,
             goal_bias: 0.0,
@@ -188,6 +194,14 @@ impl HwmConfig {
             "risk_shield_relative",
             || "needs risk_shield > 0".to_string(),
         )?;
+        if let Some(tau) = self.risk_block {
+            check(tau > 0.0 && tau < 1.0, "risk_block", || {
+                format!("must be in (0, 1), got {tau}")
+            })?;
+            check(self.local_model, "risk_block", || {
+                "needs local_model: true".to_string()
+            })?;
+        }
         in_range("goal_bias", self.goal_bias.into(), -20.0, 20.0)?;
         for (name, range, start) in [
             ("alpha", self.alpha_range, self.alpha0),

@@ -12,7 +12,7 @@ use super::consistency::FORWARD;
 use super::local_model::{LocalPrediction, LocalStep};
 use crate::activation::sigmoid;
 use crate::agent::HeadAct;
-use crate::distribution::choose;
+use crate::distribution::{choose, MASKED};
 use crate::init::{POLICY_GAIN, VALUE_GAIN};
 use crate::mlp::{Activation, Mlp};
 use crate::prior::ActionPrior;
@@ -147,6 +147,26 @@ pub fn shield(logits: Tensor<2>, risk: Tensor<2>, weight: f32, relative: bool) -
     logits - penalty
 }
 
+/// Per row, 1 where σ(r̂) of the probe straight ahead (`risk`: the probes' logits `[rows, 8]`)
+/// exceeds `tau`, else 0: the rows whose FORWARD the risk block masks.
+pub fn forward_blocked(risk: &Tensor<2>, tau: f32) -> Vec<f32> {
+    let ahead = to_vec(risk.clone().detach().narrow(1, 0, 1));
+    // σ(x) > τ ⇔ x > logit(τ).
+    let at = (tau / (1.0 - tau)).ln();
+    ahead.iter().map(|&x| f32::from(u8::from(x > at))).collect()
+}
+
+/// `logits` `[rows, 4]` with FORWARD masked in the rows where `blocked` is 1.
+pub fn block_forward(logits: Tensor<2>, blocked: &[f32]) -> Tensor<2> {
+    let [rows, actions] = logits.dims();
+    let mut mask = vec![0.0; rows * actions];
+    for (row, _) in blocked.iter().enumerate().filter(|(_, &b)| b > 0.5) {
+        mask[row * actions + FORWARD] = MASKED;
+    }
+    let device = logits.device();
+    logits + tensor2(mask, rows, actions, &device)
+}
+
 /// The low level at act time and in the update.
 impl HwmAgent {
     /// The low level's input: state, sub-goal (dist, cos, sin; raw), the detached local outputs
@@ -169,14 +189,16 @@ impl HwmAgent {
         Tensor::cat(parts, 1)
     }
 
-    /// The low level's logits (with the risk shield and the STOP gate, which reads the goal
-    /// distance of each row of `obs`) and value.
+    /// The low level's logits (with the risk shield, the risk block's FORWARD mask `blocked`
+    /// (empty without it) and the STOP gate, which reads the goal distance of each row of
+    /// `obs`) and value.
     pub(super) fn low_forward(
         &self,
         state: Tensor<2>,
         subgoal: Tensor<2>,
         local: Option<&LocalPrediction>,
         obs: &ObsBatch,
+        blocked: &[f32],
     ) -> (Tensor<2>, Tensor<1>) {
         let cfg = &self.cfg;
         let (mut logits, value) = self.low.forward(self.low_input(state, subgoal, local));
@@ -187,6 +209,9 @@ impl HwmAgent {
                 cfg.risk_shield,
                 cfg.risk_shield_relative,
             );
+        }
+        if !blocked.is_empty() {
+            logits = block_forward(logits, blocked);
         }
         if cfg.stop_gate {
             let goal_dist = goal_distances(obs, self.encoder.fields().goal);
@@ -223,11 +248,20 @@ impl HwmAgent {
             .flat_map(|s| [s.dist, s.bearing.cos(), s.bearing.sin()])
             .collect();
         self.put(extras, "subgoal", sub.clone());
+        let prediction = local.map(|l| &l.prediction);
+        let blocked = match (self.cfg.risk_block, prediction) {
+            (Some(tau), Some(p)) => forward_blocked(&p.risk, tau),
+            _ => Vec::new(),
+        };
+        if self.cfg.risk_block.is_some() {
+            self.put(extras, "forward_blocked", blocked.clone());
+        }
         let (logits, value) = self.low_forward(
             step.h.clone(),
             tensor2(sub, rows, 3, &device_of(self)),
-            local.map(|l| &l.prediction),
+            prediction,
             obs,
+            &blocked,
         );
         let (action, log_prob) = choose(&to_vec(logits), self.layout.num_actions, rng);
         HeadAct {
@@ -273,6 +307,23 @@ mod tests {
         for (o, w) in out.iter().zip(want) {
             assert!((o - w).abs() < 1e-5, "{out:?}");
         }
+    }
+
+    #[test]
+    fn the_risk_block_masks_forward_where_the_risk_ahead_exceeds_its_threshold() {
+        let device = Device::flex();
+        // σ ahead: 0.5 (row 0), σ(2) ≈ 0.88 (row 1), σ(3) ≈ 0.95 (row 2); side probes ignored.
+        let mut risk = vec![10.0; 24];
+        for (row, x) in [0.0, 2.0, 3.0].into_iter().enumerate() {
+            risk[row * 8] = x;
+        }
+        let blocked = forward_blocked(&tensor2(risk, 3, 8, &device), 0.9);
+        assert_eq!(blocked, [0.0, 0.0, 1.0]);
+        let logits = Tensor::zeros([3, 4], &device);
+        let out = to_vec(block_forward(logits, &blocked));
+        let mut want = [0.0; 12];
+        want[2 * 4 + FORWARD] = MASKED;
+        assert_eq!(out, want);
     }
 
     #[test]
