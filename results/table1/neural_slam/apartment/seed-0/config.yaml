@@ -115,6 +115,7 @@ trainer:
   ent_coef: 0.03
   head_ent_coef:
     global: 0.0
+  ent_schedule: constant
   vf_coef: 0.5
   max_grad_norm: 0.5
   target_kl: null
