@@ -52,7 +52,9 @@ methods:
   # around a fixed logit offset. Not run further.
   - name: shield4
     config: configs/dev/hwm_shield4.yaml
-  # hwm_nav.yaml with FORWARD masked where σ(r̂ ahead) > 0.9 (`--only 'block/*'`).
+  # hwm_nav.yaml with FORWARD masked where σ(r̂ ahead) > 0.9 (`--only 'block/*'`). Trained with
+  # it, seeds 0-1 lost SR everywhere (dense 0.515 and 0.475 against 0.745 and 0.725, mild 0.730
+  # and 0.720 against 0.850 and 0.875) for dense CR 0.000 and 0.075: not adopted.
   - name: block
     config: configs/dev/hwm_block.yaml
 reference: ppo_e2e
