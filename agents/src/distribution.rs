@@ -10,6 +10,17 @@ use crate::tensor::int_tensor;
 /// STOP): its probability underflows to 0 and its entropy term is 0, not NaN.
 pub const MASKED: f32 = -1e9;
 
+/// `logits` [rows, n] with `action` masked in the rows where `masked(row)` holds.
+pub fn mask_action(logits: Tensor<2>, action: usize, masked: impl Fn(usize) -> bool) -> Tensor<2> {
+    let [rows, actions] = logits.dims();
+    let mut mask = vec![0.0; rows * actions];
+    for row in (0..rows).filter(|&row| masked(row)) {
+        mask[row * actions + action] = MASKED;
+    }
+    let device = logits.device();
+    logits + crate::tensor::tensor2(mask, rows, actions, &device)
+}
+
 /// Log-probabilities of `actions` and the entropy, for `logits` [rows, n].
 pub fn log_prob_entropy(logits: Tensor<2>, actions: &[usize]) -> (Tensor<1>, Tensor<1>) {
     let device = logits.device();

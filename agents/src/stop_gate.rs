@@ -7,8 +7,7 @@
 use burn::prelude::*;
 use hwmrl_envs::ObsBatch;
 
-use crate::distribution::MASKED;
-use crate::tensor::tensor2;
+use crate::distribution::mask_action;
 
 /// The navigation world's STOP action.
 pub const STOP: usize = 0;
@@ -16,13 +15,7 @@ pub const STOP: usize = 0;
 /// `logits` `[rows, actions]` with STOP masked in the rows whose goal distance is beyond
 /// `radius`.
 pub fn gate_stop(logits: Tensor<2>, goal_dist: &[f32], radius: f32) -> Tensor<2> {
-    let [rows, actions] = logits.dims();
-    let mut mask = vec![0.0; rows * actions];
-    for (row, _) in goal_dist.iter().enumerate().filter(|(_, &d)| d > radius) {
-        mask[row * actions + STOP] = MASKED;
-    }
-    let device = logits.device();
-    logits + tensor2(mask, rows, actions, &device)
+    mask_action(logits, STOP, |row| goal_dist[row] > radius)
 }
 
 /// The goal sensor's distance per row: the first of each row's values of field `goal`
@@ -36,8 +29,8 @@ pub fn goal_distances(obs: &ObsBatch, goal: usize) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::distribution::choose;
-    use crate::tensor::to_vec;
+    use crate::distribution::{choose, MASKED};
+    use crate::tensor::{tensor2, to_vec};
 
     #[test]
     fn masks_stop_only_beyond_the_radius() {

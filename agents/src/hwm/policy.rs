@@ -12,7 +12,7 @@ use super::consistency::FORWARD;
 use super::local_model::{LocalPrediction, LocalStep};
 use crate::activation::sigmoid;
 use crate::agent::HeadAct;
-use crate::distribution::{choose, MASKED};
+use crate::distribution::{choose, mask_action};
 use crate::init::{POLICY_GAIN, VALUE_GAIN};
 use crate::mlp::{Activation, Mlp};
 use crate::prior::ActionPrior;
@@ -158,13 +158,7 @@ pub fn forward_blocked(risk: &Tensor<2>, tau: f32) -> Vec<f32> {
 
 /// `logits` `[rows, 4]` with FORWARD masked in the rows where `blocked` is 1.
 pub fn block_forward(logits: Tensor<2>, blocked: &[f32]) -> Tensor<2> {
-    let [rows, actions] = logits.dims();
-    let mut mask = vec![0.0; rows * actions];
-    for (row, _) in blocked.iter().enumerate().filter(|(_, &b)| b > 0.5) {
-        mask[row * actions + FORWARD] = MASKED;
-    }
-    let device = logits.device();
-    logits + tensor2(mask, rows, actions, &device)
+    mask_action(logits, FORWARD, |row| blocked[row] > 0.5)
 }
 
 /// The low level at act time and in the update.
@@ -276,6 +270,7 @@ impl HwmAgent {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::distribution::MASKED;
 
     #[test]
     fn the_shield_lowers_only_forward_by_the_weighted_risk_ahead() {
