@@ -87,7 +87,7 @@ def main() -> None:
     ap.add_argument("--json", type=Path, help="also write every run's summary here")
     args = ap.parse_args()
     if any("=" not in b for b in args.bin):
-        ap.error("--bin takes NAME=PATH")
+        ap.error("--bin takes NAME=PATH[@DIR]")
     bins = []
     for b in args.bin:
         name, path = b.split("=", 1)

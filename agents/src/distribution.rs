@@ -4,7 +4,7 @@ use burn::prelude::*;
 use burn::tensor::activation::{log_softmax, softmax};
 use rand::Rng;
 
-use crate::tensor::int_tensor;
+use crate::tensor::{int_tensor, tensor2};
 
 /// The logit of an action a policy may not take here (a padded or non-candidate node, a gated
 /// STOP): its probability underflows to 0 and its entropy term is 0, not NaN.
@@ -18,7 +18,7 @@ pub fn mask_action(logits: Tensor<2>, action: usize, masked: impl Fn(usize) -> b
         mask[row * actions + action] = MASKED;
     }
     let device = logits.device();
-    logits + crate::tensor::tensor2(mask, rows, actions, &device)
+    logits + tensor2(mask, rows, actions, &device)
 }
 
 /// Log-probabilities of `actions` and the entropy, for `logits` [rows, n].
