@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 
 use hwmrl::config::{self, Experiment, Loaded};
 use hwmrl::distributed::Collective;
@@ -34,154 +34,30 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Train an agent as a config describes.
-    Train {
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Override a config key, e.g. `--set trainer.total_steps=20000` (value parsed as YAML).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// The run directory (default: runs/<config name>-<seed>).
-        #[arg(long)]
-        run_dir: Option<PathBuf>,
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Continue the run in this directory from its latest checkpoint.
-        #[arg(long, value_name = "RUN_DIR")]
-        resume: Option<PathBuf>,
-        /// Stop after this many updates (the schedules still span the whole run).
-        #[arg(long)]
-        updates: Option<usize>,
-        /// Envs of each MPI rank (under `mpirun`; the same as `--set env.num_envs=N`, which
-        /// is per rank there).
-        #[arg(long, value_name = "N")]
-        envs_per_rank: Option<usize>,
-        /// Where the networks run: flex (default) or wgpu (the same as `--set device=NAME`).
-        #[arg(long, value_name = "NAME")]
-        device: Option<String>,
-    },
+    Train(TrainArgs),
     /// Print the fully resolved config.
-    Config {
-        #[arg(long)]
-        config: PathBuf,
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-    },
+    Config(ConfigArgs),
     /// Train a config on several seeds; report wall time, env steps/s and eval return (JSON).
-    BenchTrain {
-        #[arg(long)]
-        config: PathBuf,
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Comma-separated seeds.
-        #[arg(long, value_delimiter = ',', default_value = "0,1,2,3,4")]
-        seeds: Vec<u64>,
-        #[arg(long, default_value_t = 20)]
-        episodes: usize,
-    },
+    BenchTrain(BenchTrainArgs),
     /// Write PNGs of RGB, depth, semantics and the top-down map of a navigation episode.
-    Render {
-        #[arg(long)]
-        config: PathBuf,
-        #[arg(long)]
-        out: PathBuf,
-        #[arg(long, default_value_t = 60)]
-        steps: usize,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-    },
+    Render(RenderArgs),
     /// Measure rendering and full env steps of the navigation world.
-    BenchEnv {
-        #[arg(long)]
-        config: PathBuf,
-        #[arg(long, default_value_t = 1)]
-        threads: usize,
-        /// Measuring time in seconds.
-        #[arg(long, default_value_t = 6.0)]
-        seconds: f64,
-        #[arg(long)]
-        json: bool,
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-    },
+    BenchEnv(BenchEnvArgs),
     /// Evaluate a run's latest checkpoint (or with `--config` instead of `--run-dir`, the
     /// config's agent untrained, as built from its seed: the planners `oracle` and
     /// `semantic_map_astar`): greedy actions, or with `--sample` actions sampled from the policy
     /// (reproducible for a seed).
-    Eval {
-        #[arg(long, required_unless_present = "config", conflicts_with = "config")]
-        run_dir: Option<PathBuf>,
-        /// Evaluate this config's agent untrained (no run directory).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        #[arg(long, default_value_t = 20)]
-        episodes: usize,
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Print one JSON object on stdout.
-        #[arg(long)]
-        json: bool,
-        /// Navigation: the scene split to evaluate on (train, val, test).
-        #[arg(long)]
-        split: Option<String>,
-        /// Navigation: the obstacle preset to evaluate in (static, mild, dense).
-        #[arg(long)]
-        scenario: Option<String>,
-        /// Override keys of the run's env for evaluation, e.g. `--set env.num_envs=4`.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Write a JSONL line per step: the action, the step's events and the agent's record (sub-goal,
-        /// parts of S, r̂, q̂, … for `hwm`; agents without one log only the action and events).
-        #[arg(long)]
-        trace: Option<PathBuf>,
-        /// Sample actions from the policy instead of taking the most probable ones.
-        #[arg(long)]
-        sample: bool,
-        /// Where the networks run: flex or wgpu (default: the run's `device`).
-        #[arg(long, value_name = "NAME")]
-        device: Option<String>,
-    },
+    Eval(EvalArgs),
     /// Compare two groups of evaluations over seeds (one `eval --json` output per seed): per
     /// metric, each group's mean and 95% confidence half-width, and Welch's t-test.
-    Compare {
-        /// Group A's files.
-        #[arg(long, num_args = 1.., required = true, value_name = "EVAL_JSON")]
-        a: Vec<PathBuf>,
-        /// Group B's files.
-        #[arg(long, num_args = 1.., required = true, value_name = "EVAL_JSON")]
-        b: Vec<PathBuf>,
-        /// Comma-separated keys of the evaluation (top level, or under `metrics`).
-        #[arg(long, value_delimiter = ',', default_value = "sr,spl,cr")]
-        metrics: Vec<String>,
-        /// Print one JSON array on stdout.
-        #[arg(long)]
-        json: bool,
-    },
+    Compare(CompareArgs),
     /// Experiments as code: train, evaluate and report every (method, family, seed) cell of an
     /// experiment file (`configs/experiments/`).
     #[command(subcommand)]
     Experiment(ExperimentCommand),
     /// Navigation: replay one greedy episode of a run as a trace (JSONL) and a top-down PNG
     /// with the path, graph nodes, sub-goals and predicted risk.
-    Replay {
-        #[arg(long, required_unless_present = "config", conflicts_with = "config")]
-        run_dir: Option<PathBuf>,
-        /// Replay this config's agent untrained (no run directory).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// The episode: the seed the env is reset with.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        #[arg(long)]
-        split: Option<String>,
-        #[arg(long)]
-        scenario: Option<String>,
-        #[arg(long)]
-        out: PathBuf,
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-    },
+    Replay(ReplayArgs),
 }
 
 #[derive(Subcommand)]
@@ -189,34 +65,188 @@ enum ExperimentCommand {
     /// Train and evaluate every cell without a result, or with one of another config or
     /// protocol than the file's today (a killed cell's run resumes), writing one result folder
     /// per cell.
-    Run {
-        file: PathBuf,
-        /// Only the cells whose `METHOD/FAMILY/seed-S` matches this glob, e.g. `hwm/*` or
-        /// `*/hm3d/*`.
-        #[arg(long, value_name = "PATTERN")]
-        only: Option<String>,
-        /// Cells run side by side.
-        #[arg(long, default_value_t = 1)]
-        jobs: usize,
-        /// Where result folders go.
-        #[arg(long, default_value = "results")]
-        results: PathBuf,
-        /// Where run directories (checkpoints) go.
-        #[arg(long, default_value = "runs")]
-        runs: PathBuf,
-        /// List the cells that would run and why (no result, or a result of another config
-        /// or protocol), and run none.
-        #[arg(long)]
-        dry_run: bool,
-    },
+    Run(ExperimentRunArgs),
     /// Write OUT/EXPERIMENT.md and its figures from the result folders alone.
-    Report {
-        file: PathBuf,
-        #[arg(long, default_value = "results")]
-        results: PathBuf,
-        #[arg(long, default_value = "docs/results")]
-        out: PathBuf,
-    },
+    Report(ExperimentReportArgs),
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override a config key, e.g. `--set trainer.total_steps=20000` (value parsed as YAML).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// The run directory (default: runs/<config name>-<seed>).
+    #[arg(long)]
+    run_dir: Option<PathBuf>,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Continue the run in this directory from its latest checkpoint.
+    #[arg(long, value_name = "RUN_DIR")]
+    resume: Option<PathBuf>,
+    /// Stop after this many updates (the schedules still span the whole run).
+    #[arg(long)]
+    updates: Option<usize>,
+    /// Envs of each MPI rank (under `mpirun`; the same as `--set env.num_envs=N`, which
+    /// is per rank there).
+    #[arg(long, value_name = "N")]
+    envs_per_rank: Option<usize>,
+    /// Where the networks run: flex (default) or wgpu (the same as `--set device=NAME`).
+    #[arg(long, value_name = "NAME")]
+    device: Option<String>,
+}
+
+#[derive(Args)]
+struct ConfigArgs {
+    #[arg(long)]
+    config: PathBuf,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+}
+
+#[derive(Args)]
+struct BenchTrainArgs {
+    #[arg(long)]
+    config: PathBuf,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Comma-separated seeds.
+    #[arg(long, value_delimiter = ',', default_value = "0,1,2,3,4")]
+    seeds: Vec<u64>,
+    #[arg(long, default_value_t = 20)]
+    episodes: usize,
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    #[arg(long)]
+    config: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = 60)]
+    steps: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+}
+
+#[derive(Args)]
+struct BenchEnvArgs {
+    #[arg(long)]
+    config: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Measuring time in seconds.
+    #[arg(long, default_value_t = 6.0)]
+    seconds: f64,
+    #[arg(long)]
+    json: bool,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    #[arg(long, required_unless_present = "config", conflicts_with = "config")]
+    run_dir: Option<PathBuf>,
+    /// Evaluate this config's agent untrained (no run directory).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    #[arg(long, default_value_t = 20)]
+    episodes: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Navigation: the scene split to evaluate on (train, val, test).
+    #[arg(long)]
+    split: Option<String>,
+    /// Navigation: the obstacle preset to evaluate in (static, mild, dense).
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Override keys of the run's env for evaluation, e.g. `--set env.num_envs=4`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Write a JSONL line per step: the action, the step's events and the agent's record (sub-goal,
+    /// parts of S, r̂, q̂, … for `hwm`; agents without one log only the action and events).
+    #[arg(long)]
+    trace: Option<PathBuf>,
+    /// Sample actions from the policy instead of taking the most probable ones.
+    #[arg(long)]
+    sample: bool,
+    /// Where the networks run: flex or wgpu (default: the run's `device`).
+    #[arg(long, value_name = "NAME")]
+    device: Option<String>,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// Group A's files.
+    #[arg(long, num_args = 1.., required = true, value_name = "EVAL_JSON")]
+    a: Vec<PathBuf>,
+    /// Group B's files.
+    #[arg(long, num_args = 1.., required = true, value_name = "EVAL_JSON")]
+    b: Vec<PathBuf>,
+    /// Comma-separated keys of the evaluation (top level, or under `metrics`).
+    #[arg(long, value_delimiter = ',', default_value = "sr,spl,cr")]
+    metrics: Vec<String>,
+    /// Print one JSON array on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct ReplayArgs {
+    #[arg(long, required_unless_present = "config", conflicts_with = "config")]
+    run_dir: Option<PathBuf>,
+    /// Replay this config's agent untrained (no run directory).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// The episode: the seed the env is reset with.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long)]
+    split: Option<String>,
+    #[arg(long)]
+    scenario: Option<String>,
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+}
+
+#[derive(Args)]
+struct ExperimentRunArgs {
+    file: PathBuf,
+    /// Only the cells whose `METHOD/FAMILY/seed-S` matches this glob, e.g. `hwm/*` or
+    /// `*/hm3d/*`.
+    #[arg(long, value_name = "PATTERN")]
+    only: Option<String>,
+    /// Cells run side by side.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Where result folders go.
+    #[arg(long, default_value = "results")]
+    results: PathBuf,
+    /// Where run directories (checkpoints) go.
+    #[arg(long, default_value = "runs")]
+    runs: PathBuf,
+    /// List the cells that would run and why (no result, or a result of another config
+    /// or protocol), and run none.
+    #[arg(long)]
+    dry_run: bool,
+}
+
+#[derive(Args)]
+struct ExperimentReportArgs {
+    file: PathBuf,
+    #[arg(long, default_value = "results")]
+    results: PathBuf,
+    #[arg(long, default_value = "docs/results")]
+    out: PathBuf,
 }
 
 /// A failure, with the exit code it maps to: 2 for bad input, 1 for anything else.
@@ -258,208 +288,181 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
-        Command::Config { config, sets } => {
-            let loaded: Loaded<Experiment> = preflight::load(&config, &sets)?;
-            print!("{}", config::to_yaml(&loaded.config));
-            Ok(())
-        }
-        Command::Train {
-            config,
-            mut sets,
-            run_dir,
-            seed,
-            resume,
-            updates,
-            envs_per_rank,
-            device,
-        } => {
-            if let Some(n) = envs_per_rank {
-                sets.push(format!("env.num_envs={n}"));
-            }
-            if let Some(d) = device {
-                sets.push(format!("device={d}"));
-            }
-            // One rank's failure must stop the others, which may be waiting for it in a
-            // collective operation (a rank that returned would wait for them in MPI's finalise).
-            let ranks = hwmrl::distributed::init().map_err(|e| fail(2, e))?;
-            let trained = train_command(config, sets, run_dir, seed, resume, updates, &*ranks);
-            if let (Err(f), true) = (&trained, ranks.size() > 1) {
-                eprintln!(
-                    "error: rank {} of {}: {}",
-                    ranks.rank(),
-                    ranks.size(),
-                    f.message
-                );
-                ranks.abort(f.code.into());
-            }
-            trained
-        }
-        Command::BenchTrain {
-            config,
-            sets,
-            seeds,
-            episodes,
-        } => {
-            let loaded: Loaded<Experiment> = preflight::load(&config, &sets)?;
-            if seeds.is_empty() || episodes == 0 {
-                return Err(fail(2, "--seeds and --episodes must not be empty or zero"));
-            }
-            let report = hwmrl::bench::bench_train(&loaded.config, &seeds, episodes)
-                .map_err(|e| fail(1, e))?;
-            println!(
-                "{}",
-                serde_json::to_string_pretty(&report).expect("report serialises")
-            );
-            Ok(())
-        }
-        Command::Render {
-            config,
-            out,
-            steps,
-            seed,
-            sets,
-        } => {
-            let nav = nav_config(&config, &sets)?;
-            let files =
-                hwmrl::envs::nav::render_to_dir(&nav, seed, steps, &out).map_err(|e| fail(1, e))?;
-            println!("wrote {} images to {}", files.len(), out.display());
-            Ok(())
-        }
-        Command::BenchEnv {
-            config,
-            threads,
-            seconds,
-            json,
-            sets,
-        } => {
-            let nav = nav_config(&config, &sets)?;
-            if threads == 0 || seconds <= 0.0 {
-                return Err(fail(2, "--threads and --seconds must be > 0"));
-            }
-            let report =
-                hwmrl::envs::nav::bench_env(&nav, threads, seconds).map_err(|e| fail(1, e))?;
-            let text = if json {
-                serde_json::to_string(&report)
-            } else {
-                serde_json::to_string_pretty(&report)
-            };
-            println!("{}", text.expect("report serialises"));
-            Ok(())
-        }
-        Command::Eval {
-            run_dir,
-            config,
-            episodes,
-            seed,
-            json,
-            split,
-            scenario,
-            sets,
-            trace,
-            sample,
-            device,
-        } => {
-            let source = Source::new(run_dir, config);
-            let loaded = run_config(source.config(), split, scenario, device, sets)?;
-            if episodes == 0 {
-                return Err(fail(2, "--episodes: must be >= 1"));
-            }
-            let opts = hwmrl::eval::EvalOptions {
-                episodes,
-                seed,
-                policy: if sample {
-                    hwmrl::eval::EvalPolicy::Sample
-                } else {
-                    hwmrl::eval::EvalPolicy::Greedy
-                },
-                trace: trace.as_deref(),
-            };
-            let (exp, env) = (&loaded.config, &loaded.config.env);
-            let report = match &source {
-                Source::Run(dir) => hwmrl::eval::evaluate(exp, env, dir, opts),
-                Source::Config(_) => hwmrl::eval::evaluate_untrained(exp, env, opts),
-            }
-            .map_err(|e| fail(1, e))?;
-            if json {
-                println!(
-                    "{}",
-                    serde_json::to_string(&report).expect("report serialises")
-                );
-            } else {
-                println!(
-                    "{} episodes: return {:.2} ± {:.2}, length {:.1}",
-                    report.episodes, report.mean_return, report.std_return, report.mean_length
-                );
-                for (k, v) in &report.metrics {
-                    println!("  {k}: {v:.3}");
-                }
-            }
-            Ok(())
-        }
-        Command::Compare {
-            a,
-            b,
-            metrics,
-            json,
-        } => {
-            let rows = hwmrl::compare::compare(&a, &b, &metrics).map_err(|e| fail(2, e))?;
-            if json {
-                println!("{}", serde_json::to_string(&rows).expect("rows serialise"));
-            } else {
-                print!("{}", hwmrl::compare::table(&rows));
-            }
-            Ok(())
-        }
-        Command::Experiment(cmd) => experiment(cmd),
-        Command::Replay {
-            run_dir,
-            config,
-            seed,
-            split,
-            scenario,
-            out,
-            sets,
-        } => {
-            let source = Source::new(run_dir, config);
-            let loaded = run_config(source.config(), split, scenario, None, sets)?;
-            let exp = &loaded.config;
-            let Some(nav) = exp.env.nav() else {
-                return Err(fail(
-                    2,
-                    format!(
-                        "{}: env.id: replay needs the navigation env (`nav`), got `{}`",
-                        source.config().display(),
-                        exp.env.id()
-                    ),
-                ));
-            };
-            let report = match &source {
-                Source::Run(dir) => hwmrl::replay::replay(exp, nav, dir, seed, &out),
-                Source::Config(_) => hwmrl::replay::replay_untrained(exp, nav, seed, &out),
-            }
-            .map_err(|e| fail(1, e))?;
-            println!(
-                "{} steps ({}): {} and {}",
-                report.steps,
-                if report.success { "success" } else { "failure" },
-                report.trace.display(),
-                report.image.display()
-            );
-            Ok(())
-        }
+        Command::Train(args) => train(args),
+        Command::Config(args) => print_config(args),
+        Command::BenchTrain(args) => bench_train(args),
+        Command::Render(args) => render(args),
+        Command::BenchEnv(args) => bench_env(args),
+        Command::Eval(args) => eval(args),
+        Command::Compare(args) => compare(args),
+        Command::Experiment(ExperimentCommand::Run(args)) => experiment_run(args),
+        Command::Experiment(ExperimentCommand::Report(args)) => experiment_report(args),
+        Command::Replay(args) => replay(args),
     }
 }
 
+/// `hwmrl train`, under `mpirun` as one of several ranks.
+fn train(mut args: TrainArgs) -> Result<(), Failure> {
+    if let Some(n) = args.envs_per_rank {
+        args.sets.push(format!("env.num_envs={n}"));
+    }
+    if let Some(d) = &args.device {
+        args.sets.push(format!("device={d}"));
+    }
+    // One rank's failure must stop the others, which may be waiting for it in a
+    // collective operation (a rank that returned would wait for them in MPI's finalise).
+    let ranks = hwmrl::distributed::init().map_err(|e| fail(2, e))?;
+    let trained = train_command(args, &*ranks);
+    if let (Err(f), true) = (&trained, ranks.size() > 1) {
+        eprintln!(
+            "error: rank {} of {}: {}",
+            ranks.rank(),
+            ranks.size(),
+            f.message
+        );
+        ranks.abort(f.code.into());
+    }
+    trained
+}
+
+fn print_config(args: ConfigArgs) -> Result<(), Failure> {
+    let loaded: Loaded<Experiment> = preflight::load(&args.config, &args.sets)?;
+    print!("{}", config::to_yaml(&loaded.config));
+    Ok(())
+}
+
+fn bench_train(args: BenchTrainArgs) -> Result<(), Failure> {
+    let loaded: Loaded<Experiment> = preflight::load(&args.config, &args.sets)?;
+    if args.seeds.is_empty() || args.episodes == 0 {
+        return Err(fail(2, "--seeds and --episodes must not be empty or zero"));
+    }
+    let report = hwmrl::bench::bench_train(&loaded.config, &args.seeds, args.episodes)
+        .map_err(|e| fail(1, e))?;
+    println!("{}", to_json(&report, true));
+    Ok(())
+}
+
+fn render(args: RenderArgs) -> Result<(), Failure> {
+    let nav = nav_config(&args.config, &args.sets)?;
+    let files = hwmrl::envs::nav::render_to_dir(&nav, args.seed, args.steps, &args.out)
+        .map_err(|e| fail(1, e))?;
+    println!("wrote {} images to {}", files.len(), args.out.display());
+    Ok(())
+}
+
+fn bench_env(args: BenchEnvArgs) -> Result<(), Failure> {
+    let nav = nav_config(&args.config, &args.sets)?;
+    if args.threads == 0 || args.seconds <= 0.0 {
+        return Err(fail(2, "--threads and --seconds must be > 0"));
+    }
+    let report =
+        hwmrl::envs::nav::bench_env(&nav, args.threads, args.seconds).map_err(|e| fail(1, e))?;
+    println!("{}", to_json(&report, !args.json));
+    Ok(())
+}
+
+fn eval(args: EvalArgs) -> Result<(), Failure> {
+    let source = Source::new(args.run_dir, args.config);
+    let loaded = run_config(
+        source.config(),
+        args.split,
+        args.scenario,
+        args.device,
+        args.sets,
+    )?;
+    if args.episodes == 0 {
+        return Err(fail(2, "--episodes: must be >= 1"));
+    }
+    let opts = hwmrl::eval::EvalOptions {
+        episodes: args.episodes,
+        seed: args.seed,
+        policy: if args.sample {
+            hwmrl::eval::EvalPolicy::Sample
+        } else {
+            hwmrl::eval::EvalPolicy::Greedy
+        },
+        trace: args.trace.as_deref(),
+    };
+    let (exp, env) = (&loaded.config, &loaded.config.env);
+    let report = match &source {
+        Source::Run(dir) => hwmrl::eval::evaluate(exp, env, dir, opts),
+        Source::Config(_) => hwmrl::eval::evaluate_untrained(exp, env, opts),
+    }
+    .map_err(|e| fail(1, e))?;
+    if args.json {
+        println!("{}", to_json(&report, false));
+    } else {
+        println!(
+            "{} episodes: return {:.2} ± {:.2}, length {:.1}",
+            report.episodes, report.mean_return, report.std_return, report.mean_length
+        );
+        for (k, v) in &report.metrics {
+            println!("  {k}: {v:.3}");
+        }
+    }
+    Ok(())
+}
+
+fn compare(args: CompareArgs) -> Result<(), Failure> {
+    let rows = hwmrl::compare::compare(&args.a, &args.b, &args.metrics).map_err(|e| fail(2, e))?;
+    if args.json {
+        println!("{}", to_json(&rows, false));
+    } else {
+        print!("{}", hwmrl::compare::table(&rows));
+    }
+    Ok(())
+}
+
+fn replay(args: ReplayArgs) -> Result<(), Failure> {
+    let source = Source::new(args.run_dir, args.config);
+    let loaded = run_config(source.config(), args.split, args.scenario, None, args.sets)?;
+    let exp = &loaded.config;
+    let Some(nav) = exp.env.nav() else {
+        return Err(fail(
+            2,
+            format!(
+                "{}: env.id: replay needs the navigation env (`nav`), got `{}`",
+                source.config().display(),
+                exp.env.id()
+            ),
+        ));
+    };
+    let report = match &source {
+        Source::Run(dir) => hwmrl::replay::replay(exp, nav, dir, args.seed, &args.out),
+        Source::Config(_) => hwmrl::replay::replay_untrained(exp, nav, args.seed, &args.out),
+    }
+    .map_err(|e| fail(1, e))?;
+    println!(
+        "{} steps ({}): {} and {}",
+        report.steps,
+        if report.success { "success" } else { "failure" },
+        report.trace.display(),
+        report.image.display()
+    );
+    Ok(())
+}
+
+/// A report as JSON, indented or on one line.
+fn to_json(value: &impl serde::Serialize, pretty: bool) -> String {
+    let text = if pretty {
+        serde_json::to_string_pretty(value)
+    } else {
+        serde_json::to_string(value)
+    };
+    text.expect("reports serialise")
+}
+
 /// `hwmrl train`, as one of `ranks` (rank 0 writes the run directory and reports).
-fn train_command(
-    config: Option<PathBuf>,
-    mut sets: Vec<String>,
-    run_dir: Option<PathBuf>,
-    seed: Option<u64>,
-    resume: Option<PathBuf>,
-    updates: Option<usize>,
-    ranks: &dyn Collective,
-) -> Result<(), Failure> {
+fn train_command(args: TrainArgs, ranks: &dyn Collective) -> Result<(), Failure> {
+    let TrainArgs {
+        config,
+        mut sets,
+        run_dir,
+        seed,
+        resume,
+        updates,
+        ..
+    } = args;
     if let Some(seed) = seed {
         sets.push(format!("seed={seed}"));
     }
@@ -531,63 +534,55 @@ fn train_command(
     Ok(())
 }
 
-fn experiment(cmd: ExperimentCommand) -> Result<(), Failure> {
-    use hwmrl::experiment::{self, cell, report, run};
-    match cmd {
-        ExperimentCommand::Run {
-            file,
-            only,
-            jobs,
-            results,
-            runs,
-            dry_run,
-        } => {
-            let only = only
-                .map(|p| glob::Pattern::new(&p).map_err(|e| fail(2, format!("--only {p}: {e}"))))
-                .transpose()?;
-            if jobs == 0 {
-                return Err(fail(2, "--jobs: must be >= 1"));
-            }
-            let spec = experiment::load(&file)?;
-            let cells = cell::resolve(&spec)?;
-            run::check_shared(&spec, &cells, &results)?;
-            let stop = stop_on_ctrl_c()?;
-            let opts = run::RunOptions {
-                runs,
-                results,
-                only,
-                jobs,
-                dry_run,
-                stop,
-            };
-            let summary = run::run(&spec, &cells, &opts);
-            if dry_run {
-                return Ok(());
-            }
-            println!(
-                "{} cells finished, {} already had a result, {} interrupted, {} failed",
-                summary.finished.len(),
-                summary.skipped,
-                summary.interrupted.len(),
-                summary.failed.len()
-            );
-            match summary.failed.first() {
-                Some((id, e)) => Err(fail(1, format!("{id}: {e}"))),
-                None => Ok(()),
-            }
-        }
-        ExperimentCommand::Report { file, results, out } => {
-            let spec = experiment::load(&file)?;
-            let cells = cell::resolve(&spec)?;
-            let written = report::write(&spec, &cells, &results, &out).map_err(|e| fail(1, e))?;
-            println!(
-                "wrote {} and {} figures",
-                written.report.display(),
-                written.figures.len()
-            );
-            Ok(())
-        }
+fn experiment_run(args: ExperimentRunArgs) -> Result<(), Failure> {
+    use hwmrl::experiment::{self, cell, run};
+    let only = args
+        .only
+        .map(|p| glob::Pattern::new(&p).map_err(|e| fail(2, format!("--only {p}: {e}"))))
+        .transpose()?;
+    if args.jobs == 0 {
+        return Err(fail(2, "--jobs: must be >= 1"));
     }
+    let spec = experiment::load(&args.file)?;
+    let cells = cell::resolve(&spec)?;
+    run::check_shared(&spec, &cells, &args.results)?;
+    let stop = stop_on_ctrl_c()?;
+    let opts = run::RunOptions {
+        runs: args.runs,
+        results: args.results,
+        only,
+        jobs: args.jobs,
+        dry_run: args.dry_run,
+        stop,
+    };
+    let summary = run::run(&spec, &cells, &opts);
+    if args.dry_run {
+        return Ok(());
+    }
+    println!(
+        "{} cells finished, {} already had a result, {} interrupted, {} failed",
+        summary.finished.len(),
+        summary.skipped,
+        summary.interrupted.len(),
+        summary.failed.len()
+    );
+    match summary.failed.first() {
+        Some((id, e)) => Err(fail(1, format!("{id}: {e}"))),
+        None => Ok(()),
+    }
+}
+
+fn experiment_report(args: ExperimentReportArgs) -> Result<(), Failure> {
+    use hwmrl::experiment::{self, cell, report};
+    let spec = experiment::load(&args.file)?;
+    let cells = cell::resolve(&spec)?;
+    let written = report::write(&spec, &cells, &args.results, &args.out).map_err(|e| fail(1, e))?;
+    println!(
+        "wrote {} and {} figures",
+        written.report.display(),
+        written.figures.len()
+    );
+    Ok(())
 }
 
 /// What `eval` and `replay` run: a run directory's latest checkpoint, or a config's agent
