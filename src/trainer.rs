@@ -349,7 +349,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
     }
 
     fn run(mut self) -> Result<TrainSummary, TrainError> {
-        let cfg = &self.exp.trainer;
+        let checkpoint_every = self.exp.trainer.checkpoint_every;
         let total = self.total_updates();
         let first = self.state.update;
         let last = self
@@ -372,67 +372,19 @@ impl<'a, A: Agent> Trainer<'a, A> {
             let (rollout, mut rollout_scalars, action_counts) = self.collect_rollout()?;
             let rollout_s = rollout_start.elapsed().as_secs_f64();
             let update_start = Instant::now();
-            let progress_done = (self.state.env_steps as f64 / cfg.total_steps as f64).min(1.0);
-            let sched = Schedules {
-                learning_rate: cfg.lr_schedule.at(cfg.learning_rate, progress_done),
-                clip_range: cfg.clip_schedule.at(cfg.clip_range, progress_done),
-                ent_scale: cfg.ent_schedule.at(1.0, progress_done),
-            };
-            let (model, stats) = ppo::update(
-                self.model.clone(),
-                &mut self.optim,
-                &rollout,
-                cfg,
-                &sched,
-                &self.exp.loss_weights,
-                &mut self.state.rng,
-                self.ranks,
-            )
-            .map_err(|source| TrainError::NonFinite {
-                update: self.state.update + 1,
-                source,
-                last_checkpoint: self
-                    .last_checkpoint
-                    .as_ref()
-                    .map_or("none (no checkpoint was written yet)".into(), |p| {
-                        p.display().to_string()
-                    }),
-            })?;
-            self.model = model;
-            self.state.update += 1;
-            let curriculum = &self.state.curriculum;
-            distributed::check_in_step(
-                self.ranks,
-                &self.model,
-                self.state.update,
-                &[
-                    self.state.update as u64,
-                    self.state.env_steps,
-                    curriculum.stage as u64,
-                    curriculum.stage_steps,
-                ],
-            )?;
+            let stats = self.update(&rollout)?;
             let update_s = update_start.elapsed().as_secs_f64();
             let mut val_scalars = self.validate_if_due(rollout_steps_before)?;
 
+            let validated = !val_scalars.is_empty();
             scalars = stats.scalars;
             scalars.append(&mut rollout_scalars);
             scalars.append(&mut self.episode_scalars());
             self.watch_collapse(&action_counts, &mut scalars);
-            let validated = !val_scalars.is_empty();
             scalars.append(&mut val_scalars);
-            let elapsed = start.elapsed().as_secs_f64();
-            scalars.insert(
-                "time/fps".into(),
-                (self.state.env_steps - start_steps) as f64 / elapsed.max(1e-9),
-            );
-            // Where the wall time goes: acting + stepping vs the PPO update.
-            scalars.insert("time/rollout_s".into(), rollout_s);
-            scalars.insert("time/update_s".into(), update_s);
-            scalars.insert(
-                "curriculum/stage".into(),
-                self.state.curriculum.stage as f64,
-            );
+            let elapsed = start.elapsed().as_secs_f64().max(1e-9);
+            let fps = (self.state.env_steps - start_steps) as f64 / elapsed;
+            self.time_scalars(&mut scalars, fps, rollout_s, update_s);
             scalars = distributed::mean_scalars(self.ranks, scalars)?;
             if let Some(logger) = self.logger.as_mut().filter(|_| {
                 self.state.update.is_multiple_of(self.exp.logging.log_every)
@@ -445,7 +397,7 @@ impl<'a, A: Agent> Trainer<'a, A> {
 
             // All ranks stop after the same update.
             interrupted = distributed::any(self.ranks, self.opts.stop.load(Ordering::SeqCst));
-            if self.state.update.is_multiple_of(cfg.checkpoint_every)
+            if self.state.update.is_multiple_of(checkpoint_every)
                 || self.state.update == last
                 || interrupted
             {
@@ -462,6 +414,69 @@ impl<'a, A: Agent> Trainer<'a, A> {
             interrupted,
             last_scalars: scalars,
         })
+    }
+
+    /// One PPO update on `rollout` at this point's schedules; every rank checks in after it.
+    fn update(&mut self, rollout: &Rollout) -> Result<ppo::UpdateStats, TrainError> {
+        let cfg = &self.exp.trainer;
+        let done = (self.state.env_steps as f64 / cfg.total_steps as f64).min(1.0);
+        let sched = Schedules {
+            learning_rate: cfg.lr_schedule.at(cfg.learning_rate, done),
+            clip_range: cfg.clip_schedule.at(cfg.clip_range, done),
+            ent_scale: cfg.ent_schedule.at(1.0, done),
+        };
+        let (model, stats) = ppo::update(
+            self.model.clone(),
+            &mut self.optim,
+            rollout,
+            cfg,
+            &sched,
+            &self.exp.loss_weights,
+            &mut self.state.rng,
+            self.ranks,
+        )
+        .map_err(|source| TrainError::NonFinite {
+            update: self.state.update + 1,
+            source,
+            last_checkpoint: self
+                .last_checkpoint
+                .as_ref()
+                .map_or("none (no checkpoint was written yet)".into(), |p| {
+                    p.display().to_string()
+                }),
+        })?;
+        self.model = model;
+        self.state.update += 1;
+        let curriculum = &self.state.curriculum;
+        distributed::check_in_step(
+            self.ranks,
+            &self.model,
+            self.state.update,
+            &[
+                self.state.update as u64,
+                self.state.env_steps,
+                curriculum.stage as u64,
+                curriculum.stage_steps,
+            ],
+        )?;
+        Ok(stats)
+    }
+
+    /// Where the wall time goes (acting + stepping vs the PPO update), and the stage.
+    fn time_scalars(
+        &self,
+        scalars: &mut BTreeMap<String, f64>,
+        fps: f64,
+        rollout_s: f64,
+        update_s: f64,
+    ) {
+        scalars.insert("time/fps".into(), fps);
+        scalars.insert("time/rollout_s".into(), rollout_s);
+        scalars.insert("time/update_s".into(), update_s);
+        scalars.insert(
+            "curriculum/stage".into(),
+            self.state.curriculum.stage as f64,
+        );
     }
 
     /// Run the policy for `n_steps` in every env; returns the rollout, rollout scalars (agent
