@@ -57,6 +57,11 @@ methods:
   # and 0.720 against 0.850 and 0.875) for dense CR 0.000 and 0.075: not adopted.
   - name: block
     config: configs/dev/hwm_block.yaml
+  # hwm_nav.yaml with the goal node's score raised by 3 before the high level's softmax
+  # (`--only 'goal3/*'`): the trained high level picks frontiers a metre away and almost never
+  # the goal, and the no_global ablation, which always steers for the goal, does better.
+  - name: goal3
+    config: configs/dev/hwm_goal3.yaml
 reference: ppo_e2e
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).
