@@ -8,11 +8,12 @@ pedestrian stayed beside the robot at the end ("near": `d_obs` below --near metr
 own reasons, `cut_off` and `yielded`, are scripts/oracle_failures.py's.) With --contacts, how
 the contacts went: their onsets and length, the actions taken in contact and in the steps
 before an onset, and for `hwm` traces the local model's risk straight ahead (`risk_dirs[0]`)
-on the step before an onset against its mean over all steps.
+on the step before an onset against its mean over all steps. With --subgoals (`hwm` traces),
+what the high level chose: the kind of node each decision picked and how far away it lay.
 
     hwmrl eval --run-dir RUN --split val --scenario dense --episodes 200 --seed 1000 \
         --trace dense.jsonl --json > dense.json
-    scripts/nav_failures.py dense.jsonl [--episodes] [--contacts]
+    scripts/nav_failures.py dense.jsonl [--episodes] [--contacts] [--subgoals]
 """
 import argparse
 import collections
@@ -73,6 +74,25 @@ def contacts(eps, before=3):
               f"(all steps: {mean(risk_all):.3f})")
 
 
+def subgoals(eps):
+    """The high level's decisions: the kind of node picked and its distance (m)."""
+    kinds, dists = collections.Counter(), []
+    for rs in eps.values():
+        for r in rs:
+            if r.get("decided") and r.get("node_kinds"):
+                kinds[r["node_kinds"][r["subgoal"]]] += 1
+                dists.append(r["subgoal_dist"])
+    if not dists:
+        print("  no high-level decisions in this trace")
+        return
+    dists.sort()
+    q = lambda f: dists[min(len(dists) - 1, int(f * len(dists)))]
+    print(f"  high-level decisions: {len(dists)}: "
+          + ", ".join(f"{k} {v}" for k, v in kinds.most_common()))
+    print(f"  sub-goal distance (m): median {q(0.5):.2f}, 10th-90th percentile "
+          f"{q(0.1):.2f}-{q(0.9):.2f}")
+
+
 def ending(rs, a):
     last = rs[-1]
     if last["action"] == 0:
@@ -95,6 +115,7 @@ def main():
     ap.add_argument("--hold", type=int, default=15)
     ap.add_argument("--episodes", action="store_true", help="one line per failed episode")
     ap.add_argument("--contacts", action="store_true", help="how the moving contacts went")
+    ap.add_argument("--subgoals", action="store_true", help="what the high level chose (hwm)")
     a = ap.parse_args()
     kinds = collections.Counter()
     contact = 0
@@ -114,6 +135,8 @@ def main():
     print(f"  with a moving contact: {contact} ({contact / total:.3f})")
     if a.contacts:
         contacts(eps)
+    if a.subgoals:
+        subgoals(eps)
     if a.episodes:
         for row in failed:
             print(row)
