@@ -5,6 +5,7 @@
 # while table2's no_global ablation (its sub-goal is always the goal) has dense SR 0.780 / CR
 # 0.155 over seeds 0-1 against the full model's 0.759 / 0.234 over five. Raised to 2 at
 # evaluation alone it changes nothing (0.719 / 0.189 against 0.733 / 0.194 on validation):
-# the high level must learn with it.
+# the high level must learn with it. It did not help: seeds 0-1 trained with it reached dense
+# SR 0.670 / CR 0.290 and 0.450 / 0.120 on validation, against 0.745 / 0.165 and 0.725 / 0.135.
 include: ../hwm_nav.yaml
 agent: {goal_bias: 3.0}

@@ -60,6 +60,9 @@ methods:
   # hwm_nav.yaml with the goal node's score raised by 3 before the high level's softmax
   # (`--only 'goal3/*'`): the trained high level picks frontiers a metre away and almost never
   # the goal, and the no_global ablation, which always steers for the goal, does better.
+  # Trained with it, seeds 0-1 pick the goal more (seed 0: 2,874 of 3,489 decisions) and do
+  # worse: dense SR 0.670 / CR 0.290 and 0.450 / 0.120 (55% time-outs) against 0.745 / 0.165
+  # and 0.725 / 0.135 without; mild 0.780 and 0.555 against 0.850 and 0.875. Not adopted.
   - name: goal3
     config: configs/dev/hwm_goal3.yaml
 reference: ppo_e2e
