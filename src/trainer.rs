@@ -384,7 +384,16 @@ impl<'a, A: Agent> Trainer<'a, A> {
             scalars.append(&mut val_scalars);
             let elapsed = start.elapsed().as_secs_f64().max(1e-9);
             let fps = (self.state.env_steps - start_steps) as f64 / elapsed;
-            self.time_scalars(&mut scalars, fps, rollout_s, update_s);
+            // Where the wall time goes: acting + stepping vs the PPO update.
+            scalars.extend([
+                ("time/fps".into(), fps),
+                ("time/rollout_s".into(), rollout_s),
+                ("time/update_s".into(), update_s),
+                (
+                    "curriculum/stage".into(),
+                    self.state.curriculum.stage as f64,
+                ),
+            ]);
             scalars = distributed::mean_scalars(self.ranks, scalars)?;
             if let Some(logger) = self.logger.as_mut().filter(|_| {
                 self.state.update.is_multiple_of(self.exp.logging.log_every)
@@ -460,23 +469,6 @@ impl<'a, A: Agent> Trainer<'a, A> {
             ],
         )?;
         Ok(stats)
-    }
-
-    /// Where the wall time goes (acting + stepping vs the PPO update), and the stage.
-    fn time_scalars(
-        &self,
-        scalars: &mut BTreeMap<String, f64>,
-        fps: f64,
-        rollout_s: f64,
-        update_s: f64,
-    ) {
-        scalars.insert("time/fps".into(), fps);
-        scalars.insert("time/rollout_s".into(), rollout_s);
-        scalars.insert("time/update_s".into(), update_s);
-        scalars.insert(
-            "curriculum/stage".into(),
-            self.state.curriculum.stage as f64,
-        );
     }
 
     /// Run the policy for `n_steps` in every env; returns the rollout, rollout scalars (agent

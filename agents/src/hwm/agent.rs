@@ -19,8 +19,8 @@ use super::high_level::{HighInput, HighStep};
 use super::labels::{label_fields, rollout_label_batches, LabelSources};
 pub use super::layout::HwmError;
 use super::layout::Layout;
-use super::local_model::{LocalModel, LocalPrediction, LocalStep};
-use super::losses::{latent_loss, reach_loss, risk_loss, Metrics};
+use super::local_model::{LocalModel, LocalStep};
+
 use super::memory::{EnvState, HwmMemory};
 use super::policy::{HighHead, LowHead};
 use super::safety::{feasibility_error, Adapt, AdaptiveWeights, RiskErrors};
@@ -55,35 +55,6 @@ pub(super) fn f32s(batch: &ObsBatch, i: usize) -> Vec<f32> {
 }
 
 impl HwmAgent {
-    /// The local model's losses on a training batch: q̂ and r̂ at every target of the env's
-    /// rings against their labels, and the predicted latents against the encoder's K steps on.
-    fn local_losses(
-        &self,
-        lm: &LocalModel,
-        p: &LocalPrediction,
-        batch: &TrainBatch,
-        metrics: &mut Metrics,
-    ) -> [(&'static str, Tensor<1>); 3] {
-        let device = device_of(self);
-        let (rows, dz) = (batch.len(), self.dz());
-        let at = self.at_targets(lm, p, &batch.info);
-        let target_reach = f32s(&batch.info, self.layout.target_reach);
-        let reach = reach_loss(at.feasibility, &target_reach, metrics);
-        let n = at.risk.dims()[0] * at.risk.dims()[1];
-        let y = field_tensor(&batch.info, self.layout.target_risk, 1.0, &device).reshape([n]);
-        let risk = risk_loss(at.risk.reshape([n]), y, Tensor::ones([n], &device), metrics);
-        let lab = |name: &str, cols: usize| {
-            field_tensor(&batch.labels, self.label(name), 1.0, &device).reshape([rows, cols])
-        };
-        let k = self.cfg.horizon;
-        let latent = latent_loss(
-            p.latents.clone(),
-            lab("latent_target", k * dz),
-            lab("latent_mask", k),
-        );
-        [("reach", reach), ("risk", risk), ("latent", latent)]
-    }
-
     /// Eq. 8 with `adapt: errors` grades the local model's predictions while acting.
     fn grades_online(&self) -> bool {
         self.cfg.adapt == Adapt::Errors && self.local.is_some()
@@ -204,7 +175,7 @@ impl HwmAgent {
         extras.fields[self.extra(name)] = Buffer::F32(values);
     }
 
-    fn label(&self, name: &str) -> usize {
+    pub(super) fn label(&self, name: &str) -> usize {
         self.label_space()
             .index_of(name)
             .expect("label field of this agent")

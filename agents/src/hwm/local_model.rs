@@ -16,7 +16,9 @@ use hwmrl_envs::ObsBatch;
 
 use super::agent::{f32s, HwmAgent, Step};
 use super::directions::{self, NUM_DIRECTIONS};
+use super::losses::{latent_loss, reach_loss, risk_loss, Metrics};
 use crate::activation::sigmoid;
+use crate::agent::TrainBatch;
 use crate::gru::GruCell;
 use crate::init::{linear, HIDDEN_GAIN};
 use crate::tensor::{device_of, field_tensor, to_vec};
@@ -185,18 +187,42 @@ impl HwmAgent {
     }
 
     /// The local model's q̂ and r̂ at the targets of the env's rings (`target_xy` of `info`).
-    pub(super) fn at_targets(
-        &self,
-        lm: &LocalModel,
-        p: &LocalPrediction,
-        info: &ObsBatch,
-    ) -> TargetScores {
+    fn at_targets(&self, lm: &LocalModel, p: &LocalPrediction, info: &ObsBatch) -> TargetScores {
         let xy = f32s(info, self.layout.target_xy);
         let points = xy.chunks(2).map(|p| (p[0].hypot(p[1]), p[1].atan2(p[0])));
         lm.score(
             p.state.clone(),
             lm.places(points, info.batch, &device_of(self)),
         )
+    }
+
+    /// The local model's losses on a training batch: q̂ and r̂ at every target of the env's
+    /// rings against their labels, and the predicted latents against the encoder's K steps on.
+    pub(super) fn local_losses(
+        &self,
+        lm: &LocalModel,
+        p: &LocalPrediction,
+        batch: &TrainBatch,
+        metrics: &mut Metrics,
+    ) -> [(&'static str, Tensor<1>); 3] {
+        let device = device_of(self);
+        let (rows, dz) = (batch.len(), self.dz());
+        let at = self.at_targets(lm, p, &batch.info);
+        let target_reach = f32s(&batch.info, self.layout.target_reach);
+        let reach = reach_loss(at.feasibility, &target_reach, metrics);
+        let n = at.risk.dims()[0] * at.risk.dims()[1];
+        let y = field_tensor(&batch.info, self.layout.target_risk, 1.0, &device).reshape([n]);
+        let risk = risk_loss(at.risk.reshape([n]), y, Tensor::ones([n], &device), metrics);
+        let lab = |name: &str, cols: usize| {
+            field_tensor(&batch.labels, self.label(name), 1.0, &device).reshape([rows, cols])
+        };
+        let k = self.cfg.horizon;
+        let latent = latent_loss(
+            p.latents.clone(),
+            lab("latent_target", k * dz),
+            lab("latent_mask", k),
+        );
+        [("reach", reach), ("risk", risk), ("latent", latent)]
     }
 
     /// Eq. 6 on the stored windows and this step, with r̂ and q̂ per direction on the host.
