@@ -302,13 +302,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
 }
 
 /// `hwmrl train`, under `mpirun` as one of several ranks.
-fn train(mut args: TrainArgs) -> Result<(), Failure> {
-    if let Some(n) = args.envs_per_rank {
-        args.sets.push(format!("env.num_envs={n}"));
-    }
-    if let Some(d) = &args.device {
-        args.sets.push(format!("device={d}"));
-    }
+fn train(args: TrainArgs) -> Result<(), Failure> {
     // One rank's failure must stop the others, which may be waiting for it in a
     // collective operation (a rank that returned would wait for them in MPI's finalise).
     let ranks = hwmrl::distributed::init().map_err(|e| fail(2, e))?;
@@ -461,11 +455,16 @@ fn train_command(args: TrainArgs, ranks: &dyn Collective) -> Result<(), Failure>
         seed,
         resume,
         updates,
-        ..
+        envs_per_rank,
+        device,
     } = args;
-    if let Some(seed) = seed {
-        sets.push(format!("seed={seed}"));
-    }
+    // The shorthands are `--set`s.
+    let shorthands = [
+        seed.map(|s| format!("seed={s}")),
+        envs_per_rank.map(|n| format!("env.num_envs={n}")),
+        device.map(|d| format!("device={d}")),
+    ];
+    sets.extend(shorthands.into_iter().flatten());
     let run_dir_given = run_dir.is_some();
     let (config_path, run_dir, resuming) = match (resume, config, run_dir) {
         (Some(dir), _, None) => (dir.join("config.yaml"), dir, true),
