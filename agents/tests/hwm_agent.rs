@@ -361,6 +361,22 @@ fn the_low_level_shapes_the_local_model_only_when_it_reads_its_state() {
 }
 
 #[test]
+fn the_high_value_shapes_the_encoder_unless_detached() {
+    let device = Device::flex().autodiff();
+    for detach in [false, true] {
+        let cfg = HwmConfig {
+            high_detach: detach,
+            ..small()
+        };
+        let (a, spaces) = agent(&cfg, &device);
+        let eval = a.evaluate(&train_batch(&a, &spaces, 6, 2, 100));
+        let gr = GradientsParams::from_grads(eval.heads[0].value.clone().sum().backward(), &a);
+        assert!(moved(a.high.as_ref().unwrap(), &gr));
+        assert_eq!(moved(&a.encoder, &gr), !detach);
+    }
+}
+
+#[test]
 fn every_ablation_changes_the_computation() {
     let device = Device::flex();
     let full_cfg = small();

@@ -65,6 +65,10 @@ methods:
   # and 0.725 / 0.135 without; mild 0.780 and 0.555 against 0.850 and 0.875. Not adopted.
   - name: goal3
     config: configs/dev/hwm_goal3.yaml
+  # hwm_nav.yaml with the high level's value head reading the encoder's state detached
+  # (`--only 'high_detach/*'`): does the high level's value loss harm the shared encoder?
+  - name: high_detach
+    config: configs/dev/hwm_high_detach.yaml
 reference: ppo_e2e
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).

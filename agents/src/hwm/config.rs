@@ -51,6 +51,11 @@ pub struct HwmConfig {
     /// state. Off, the low level reads only q̂ and r̂ at the 8 probes (detached). The paper's
     /// low level acts "from the current state" and leaves which state open.
     pub low_reads_local_state: bool,
+    /// The high level's value head reads the encoder's state detached, so the high level's PPO
+    /// terms train its own networks alone (eq. 5's GAT, Q_h, the value head; eq. 7's r̂, q̂ are
+    /// always detached, [`super::safety`]). Off, as the paper trains "end-to-end", the high
+    /// level's value loss also shapes the encoder.
+    pub high_detach: bool,
     /// The risk shield: subtracted, times σ(r̂) of the probe straight ahead, from the low
     /// level's forward logit, at act time and in the update alike (so PPO's ratios see the
     /// policy that acted). The paper's low level is "modulated by the predicted local risk"
@@ -120,6 +125,7 @@ impl Default for HwmConfig {
             blocked_below: 0.2,
             prune_candidates: false,
             low_reads_local_state: false,
+            high_detach: false,
             risk_shield: 0.0,
             risk_shield_relative: false,
             risk_block: None,

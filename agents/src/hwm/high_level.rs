@@ -390,10 +390,11 @@ impl HwmAgent {
         let device = device_of(self);
         let idx = int_tensor(rows, &device);
         let pick = |x: Tensor<2>| x.select(0, idx.clone());
-        let (state, goal) = (
-            pick(state),
-            pick(field_tensor(obs, self.encoder.fields().goal, 1.0, &device)),
-        );
+        let state = match self.cfg.high_detach {
+            true => pick(state).detach(),
+            false => pick(state),
+        };
+        let goal = pick(field_tensor(obs, self.encoder.fields().goal, 1.0, &device));
         let weight =
             |name| pick(field_tensor(extras, self.extra(name), 1.0, &device)).squeeze_dim::<1>(1);
         let (alpha, beta) = (weight("alpha"), weight("beta"));
