@@ -243,7 +243,7 @@ pub fn play<A: Agent>(
         let active: Vec<bool> = counts.iter().zip(&targets).map(|(c, t)| c < t).collect();
         venv.step_active(&act.env_actions, &active)?;
         if let (Some(file), Some(records)) = (trace.as_mut(), records) {
-            let events = scalar_info(&venv);
+            let events = scalar_info(venv);
             for (e, record) in records.into_iter().enumerate() {
                 if counts[e] < targets[e] {
                     let mut line = trace_line(e, counts[e], steps[e], record);

@@ -238,6 +238,15 @@ impl WithAgent for Job<'_> {
     }
 }
 
+/// One rollout and what was counted while collecting it.
+struct Collected {
+    rollout: Rollout,
+    /// Agent diagnostics averaged over the rollout, curriculum changes, the envs' time.
+    scalars: BTreeMap<String, f64>,
+    /// How often each env action was taken.
+    action_counts: Vec<u64>,
+}
+
 struct Trainer<'a, A: Agent> {
     exp: &'a Experiment,
     opts: &'a TrainOptions,
@@ -369,7 +378,11 @@ impl<'a, A: Agent> Trainer<'a, A> {
             self.apply_pending_stage()?;
             let rollout_steps_before = self.state.env_steps;
             let rollout_start = Instant::now();
-            let (rollout, mut rollout_scalars, action_counts) = self.collect_rollout()?;
+            let Collected {
+                rollout,
+                scalars: mut rollout_scalars,
+                action_counts,
+            } = self.collect_rollout()?;
             let rollout_s = rollout_start.elapsed().as_secs_f64();
             let update_start = Instant::now();
             let stats = self.update(&rollout)?;
@@ -471,12 +484,8 @@ impl<'a, A: Agent> Trainer<'a, A> {
         Ok(stats)
     }
 
-    /// Run the policy for `n_steps` in every env; returns the rollout, rollout scalars (agent
-    /// diagnostics averaged over the rollout, curriculum changes) and how often each env
-    /// action was taken.
-    fn collect_rollout(
-        &mut self,
-    ) -> Result<(Rollout, BTreeMap<String, f64>, Vec<u64>), TrainError> {
+    /// Run the policy for `n_steps` in every env.
+    fn collect_rollout(&mut self) -> Result<Collected, TrainError> {
         let cfg = &self.exp.trainer;
         let gamma = cfg.gamma as f32;
         let policy = self.model.valid();
@@ -545,7 +554,11 @@ impl<'a, A: Agent> Trainer<'a, A> {
         }
         // Of the rollout's wall time, the envs' share (the rest is mostly the agent's act).
         scalars.insert("time/env_s".into(), env_time.as_secs_f64());
-        Ok((rollout, scalars, action_counts))
+        Ok(Collected {
+            rollout,
+            scalars,
+            action_counts,
+        })
     }
 
     /// Validate the updated policy when `validation.every_steps` passed during the last

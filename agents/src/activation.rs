@@ -19,6 +19,8 @@ use burn::prelude::*;
 use burn::tensor::DType;
 
 const CLAMP: f32 = 7.905_311;
+// Eigen's coefficients as Eigen writes them (the compiler rounds them to f32).
+#[allow(clippy::excessive_precision)]
 const ALPHA: [f32; 7] = [
     4.893_524_6e-3,
     6.372_619_3e-4,
@@ -33,6 +35,7 @@ const BETA: [f32; 4] = [4.893_525e-3, 2.268_434_7e-3, 1.185_347_1e-4, 1.198_258_
 /// tanh of one value; branch-free (max/min, not `clamp`, which checks NaN order) so that a
 /// loop over a slice vectorises.
 #[inline(always)]
+#[allow(clippy::manual_clamp)]
 pub fn tanh_scalar(x: f32) -> f32 {
     let x = x.max(-CLAMP).min(CLAMP);
     let x2 = x * x;

@@ -226,16 +226,17 @@ fn the_high_level_runs_on_deciding_rows_and_values_on_all() {
             let mut m = memory.clone();
             let act = a.act(&obs, &starts, &mut m, ActMode::Greedy);
             let high = &act.heads[0];
-            for e in 0..envs {
+            assert_eq!(bootstrap[0].len(), envs);
+            for (e, &y) in bootstrap[0].iter().enumerate() {
                 if high.acted[e] {
                     decided += 1;
-                    let (x, y) = (high.value[e], bootstrap[0][e]);
+                    let x = high.value[e];
                     assert!((x - y).abs() < 1e-4, "step {t} env {e}: {x} vs {y}");
                 } else {
                     skipped += 1;
                     assert_eq!(high.value[e], 0.0);
                     assert_eq!(high.log_prob[e], 0.0);
-                    assert!(bootstrap[0][e] != 0.0, "values runs every row");
+                    assert!(y != 0.0, "values runs every row");
                 }
             }
         }

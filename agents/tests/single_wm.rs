@@ -137,7 +137,8 @@ fn each_loss_moves_only_its_head_and_the_shared_state() {
         GradientsParams::from_grads(t.sum().backward(), &a)
     };
     let w = &a.world;
-    let heads: [(&str, &dyn Fn(&GradientsParams) -> bool); 4] = [
+    type Moved<'a> = &'a dyn Fn(&GradientsParams) -> bool;
+    let heads: [(&str, Moved); 4] = [
         ("latent", &|g| moved(&w.latent, g)),
         ("reach", &|g| moved(&w.reach, g)),
         ("risk", &|g| moved(&w.risk, g)),
@@ -204,8 +205,10 @@ fn evaluate_reproduces_act_and_the_labels_follow_eq_4() {
         [1., 1., 1., 1., 1., 1., 1., 0., 0., 0.]
     );
     // The same rollout's latent masks under hwm (same K).
-    let mut hcfg = HwmConfig::default();
-    hcfg.encoder = small().encoder;
+    let hcfg = HwmConfig {
+        encoder: small().encoder,
+        ..HwmConfig::default()
+    };
     let h = seeded(&device, SEED, || HwmAgent::new(&hcfg, &spaces, &device)).unwrap();
     let hb = train_batch(&h, &spaces, 12, 2, 5);
     let ours = field(&batch, &a.label_space(), "latent_mask");

@@ -18,8 +18,11 @@ fn cartpoles(n: usize, threads: usize) -> VecEnv {
     .unwrap()
 }
 
+/// One step's observations, final observations, rewards, terminated and truncated flags.
+type Trace = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<bool>, Vec<bool>);
+
 /// Every buffer of every step of a run with random actions.
-fn trace(threads: usize) -> Vec<(Vec<f32>, Vec<f32>, Vec<f32>, Vec<bool>, Vec<bool>)> {
+fn trace(threads: usize) -> Vec<Trace> {
     let mut venv = cartpoles(7, threads);
     venv.reset(11).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);

@@ -96,6 +96,9 @@ fn label_font() -> TextStyle<'static> {
     ("sans-serif", 16).into_font().into()
 }
 
+/// A plotted series: label, colour index, points (x, summary over seeds).
+type Series = (String, usize, Vec<(f64, Summary)>);
+
 /// A line per series with a shaded ± SD band, on numeric axes, with a legend.
 struct Lines<'s> {
     caption: String,
@@ -104,8 +107,7 @@ struct Lines<'s> {
     x_max: f64,
     /// Decimals of the x axis's numbers.
     x_decimals: usize,
-    /// (label, colour index, points (x, summary over seeds)).
-    series: Vec<(String, usize, Vec<(f64, Summary)>)>,
+    series: Vec<Series>,
     /// Shown inside the plot when no series has a point.
     empty_note: &'s str,
 }
@@ -232,7 +234,7 @@ fn validation(area: &Area, spec: &ExperimentSpec, results: &Collected, family: &
     .draw(area, scale)
 }
 
-fn max_x(series: &[(String, usize, Vec<(f64, Summary)>)]) -> f64 {
+fn max_x(series: &[Series]) -> f64 {
     series
         .iter()
         .flat_map(|(_, _, p)| p.iter().map(|(x, _)| *x))
