@@ -66,7 +66,9 @@ methods:
   - name: goal3
     config: configs/dev/hwm_goal3.yaml
   # hwm_nav.yaml with the high level's value head reading the encoder's state detached
-  # (`--only 'high_detach/*'`): does the high level's value loss harm the shared encoder?
+  # (`--only 'high_detach/*'`): does the high level's value loss harm the shared encoder? No:
+  # seed 0 lost SR everywhere (dense 0.585 against 0.745, static 0.720 against 0.880), seed 1
+  # kept its dense SR (0.715 against 0.725) at a dense CR of 0.360 against 0.135. Not adopted.
   - name: high_detach
     config: configs/dev/hwm_high_detach.yaml
 reference: ppo_e2e
