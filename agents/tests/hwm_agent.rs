@@ -339,17 +339,26 @@ fn each_loss_moves_only_its_parameters() {
     assert!(!moved(high, &gr) && !moved(l, &gr) && !moved(g, &gr));
 }
 
+/// An agent of `cfg` and the gradients of the sum of `pick` over one training batch.
+fn head_grads(
+    cfg: &HwmConfig,
+    pick: impl Fn(&hwmrl_agents::Evaluation) -> Tensor<1>,
+) -> (HwmAgent, GradientsParams) {
+    let device = Device::flex().autodiff();
+    let (a, spaces) = agent(cfg, &device);
+    let eval = a.evaluate(&train_batch(&a, &spaces, 6, 2, 100));
+    let gr = GradientsParams::from_grads(pick(&eval).sum().backward(), &a);
+    (a, gr)
+}
+
 #[test]
 fn the_low_level_shapes_the_local_model_only_when_it_reads_its_state() {
-    let device = Device::flex().autodiff();
     for reads in [false, true] {
         let cfg = HwmConfig {
             low_reads_local_state: reads,
             ..small()
         };
-        let (a, spaces) = agent(&cfg, &device);
-        let eval = a.evaluate(&train_batch(&a, &spaces, 6, 2, 100));
-        let gr = GradientsParams::from_grads(eval.heads[1].log_prob.clone().sum().backward(), &a);
+        let (a, gr) = head_grads(&cfg, |e| e.heads[1].log_prob.clone());
         assert!(moved(&a.low, &gr) && moved(&a.encoder, &gr));
         assert_eq!(moved(a.local.as_ref().unwrap(), &gr), reads);
     }
@@ -363,15 +372,12 @@ fn the_low_level_shapes_the_local_model_only_when_it_reads_its_state() {
 
 #[test]
 fn the_high_value_shapes_the_encoder_unless_detached() {
-    let device = Device::flex().autodiff();
     for detach in [false, true] {
         let cfg = HwmConfig {
             high_detach: detach,
             ..small()
         };
-        let (a, spaces) = agent(&cfg, &device);
-        let eval = a.evaluate(&train_batch(&a, &spaces, 6, 2, 100));
-        let gr = GradientsParams::from_grads(eval.heads[0].value.clone().sum().backward(), &a);
+        let (a, gr) = head_grads(&cfg, |e| e.heads[0].value.clone());
         assert!(moved(a.high.as_ref().unwrap(), &gr));
         assert_eq!(moved(&a.encoder, &gr), !detach);
     }

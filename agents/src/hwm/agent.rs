@@ -20,7 +20,6 @@ use super::labels::{label_fields, rollout_label_batches, LabelSources};
 pub use super::layout::HwmError;
 use super::layout::Layout;
 use super::local_model::{LocalModel, LocalStep};
-
 use super::memory::{EnvState, HwmMemory};
 use super::policy::{HighHead, LowHead};
 use super::safety::{feasibility_error, Adapt, AdaptiveWeights, RiskErrors};
