@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use hwmrl_agents::tensor::{float_tensor, int_tensor, to_vec};
-use hwmrl_agents::Agent;
+use hwmrl_agents::{Agent, HeadEval};
 use rand::Rng;
 
 use crate::config::TrainerConfig;
@@ -94,69 +94,36 @@ pub fn update<A: Agent>(
                 Vec::new()
             };
             for (h, (spec, out)) in heads.iter().zip(trained).enumerate() {
-                // Only the steps where the head acted enter its loss, so an agent may leave
-                // the others uncomputed (any finite value).
-                let all = &head_batches[m][h];
-                let rows: Vec<usize> = (0..all.acted.len()).filter(|&i| all.acted[i]).collect();
-                if rows.is_empty() {
+                let norm = norms.as_ref().map(|norms| norms[m][h]);
+                let Some(t) = head_terms(out, &head_batches[m][h], norm, cfg, clip, &device) else {
                     continue;
-                }
-                let keep = |x: Tensor<1>| match rows.len() == all.acted.len() {
-                    true => x,
-                    false => x.select(0, int_tensor(&rows, &device)),
                 };
-                let hb = all.only(&rows);
-                let adv = match &norms {
-                    Some(norms) => normalized(&hb.advantage, norms[m][h]),
-                    None => hb.advantage.clone(),
-                };
-                let adv = float_tensor(adv, &device);
-
-                // Clipped surrogate objective.
-                let log_ratio = keep(out.log_prob) - float_tensor(hb.old_log_prob.clone(), &device);
-                let ratio = log_ratio.clone().exp();
-                let pg1 = adv.clone() * ratio.clone();
-                let pg2 = adv * ratio.clamp(1.0 - clip, 1.0 + clip);
-                let pg_loss = pg1.min_pair(pg2).neg().mean();
-
-                // Value loss, optionally on values clipped around the rollout's.
-                let old_v = float_tensor(hb.old_value.clone(), &device);
-                let value = match cfg.clip_range_vf {
-                    Some(c) => old_v.clone() + (keep(out.value) - old_v).clamp(-c, c),
-                    None => keep(out.value),
-                };
-                let v_loss = (value - float_tensor(hb.ret.clone(), &device))
-                    .powf_scalar(2.0)
-                    .mean();
-                let entropy = keep(out.entropy).mean();
-
-                let (kl, clipped) = ratio_stats(&to_vec(log_ratio.detach()), clip);
                 let p = prefix(spec.name, heads.len());
-                add(&format!("train/{p}policy_gradient_loss"), scalar(&pg_loss));
-                add(&format!("train/{p}value_loss"), scalar(&v_loss));
-                add(&format!("train/{p}entropy_loss"), -scalar(&entropy));
-                add(&format!("train/{p}approx_kl"), kl);
-                add(&format!("train/{p}clip_fraction"), clipped);
-                approx_kls[h] = Some(kl);
+                add(
+                    &format!("train/{p}policy_gradient_loss"),
+                    scalar(&t.pg_loss),
+                );
+                add(&format!("train/{p}value_loss"), scalar(&t.v_loss));
+                add(&format!("train/{p}entropy_loss"), -scalar(&t.entropy));
+                add(&format!("train/{p}approx_kl"), t.approx_kl);
+                add(&format!("train/{p}clip_fraction"), t.clip_fraction);
+                approx_kls[h] = Some(t.approx_kl);
 
                 // A head's terms are means over the steps where it acted; weighting them by
                 // the share of the minibatch those steps are makes every decision count the
                 // same in the shared layers, whichever head made it (1 for a head acting
                 // every step).
-                let share = rows.len() as f64 / all.acted.len() as f64;
                 let ent_coef = ent_coef(cfg, sched, spec.name);
-                loss = loss + (pg_loss + v_loss * cfg.vf_coef - entropy * ent_coef) * share;
+                loss = loss + (t.pg_loss + t.v_loss * cfg.vf_coef - t.entropy * ent_coef) * t.share;
             }
 
             for (name, aux) in eval.aux_losses {
-                let v = scalar(&aux);
-                if !v.is_finite() {
-                    return Err(NonFinite {
-                        what: format!("auxiliary loss `{name}`"),
-                        epoch,
-                        minibatch: m,
-                    });
-                }
+                let v = finite(
+                    scalar(&aux),
+                    || format!("auxiliary loss `{name}`"),
+                    epoch,
+                    m,
+                )?;
                 add(&format!("train/{name}_loss"), v);
                 let w = loss_weights.get(name).copied().unwrap_or(1.0);
                 if w != 0.0 {
@@ -167,14 +134,7 @@ pub fn update<A: Agent>(
                 add(&format!("train/{name}"), v);
             }
 
-            let total = scalar(&loss);
-            if !total.is_finite() {
-                return Err(NonFinite {
-                    what: "loss".into(),
-                    epoch,
-                    minibatch: m,
-                });
-            }
+            let total = finite(scalar(&loss), || "loss".into(), epoch, m)?;
             add("train/loss", total);
 
             // SB3 stops before stepping on the minibatch that overshoots the KL target.
@@ -187,14 +147,10 @@ pub fn update<A: Agent>(
             let grads = GradientsParams::from_grads(loss.backward(), &model);
             let grads = distributed::average_gradients(ranks, &model, grads);
             let (grads, norm) = clip_global_norm(&model, grads, cfg.max_grad_norm);
-            if !norm.is_finite() {
-                return Err(NonFinite {
-                    what: "gradient norm".into(),
-                    epoch,
-                    minibatch: m,
-                });
-            }
-            add("train/grad_norm", norm);
+            add(
+                "train/grad_norm",
+                finite(norm, || "gradient norm".into(), epoch, m)?,
+            );
             model = optim.step(sched.learning_rate, model, grads);
         }
     }
@@ -227,13 +183,97 @@ pub fn update<A: Agent>(
     ))
 }
 
-/// Per-head tag prefix: none for a single head (SB3's names), `head/` for several.
+/// One head's PPO terms, means over the minibatch's steps where it acted.
+struct HeadTerms {
+    /// The clipped surrogate objective, negated.
+    pg_loss: Tensor<1>,
+    v_loss: Tensor<1>,
+    entropy: Tensor<1>,
+    approx_kl: f64,
+    clip_fraction: f64,
+    /// The share of the minibatch's steps those are.
+    share: f64,
+}
+
+/// The head's terms; `None` where it acted on none of the minibatch's steps. `norm`: the
+/// advantages' `[mean, std]` where they are normalised.
+fn head_terms(
+    out: HeadEval,
+    all: &HeadBatch,
+    norm: Option<[f64; 2]>,
+    cfg: &TrainerConfig,
+    clip: f64,
+    device: &Device,
+) -> Option<HeadTerms> {
+    // Only the steps where the head acted enter its loss, so an agent may leave the others
+    // uncomputed (any finite value).
+    let rows: Vec<usize> = (0..all.acted.len()).filter(|&i| all.acted[i]).collect();
+    if rows.is_empty() {
+        return None;
+    }
+    let keep = |x: Tensor<1>| match rows.len() == all.acted.len() {
+        true => x,
+        false => x.select(0, int_tensor(&rows, device)),
+    };
+    let hb = all.only(&rows);
+    let adv = match norm {
+        Some(norm) => normalized(&hb.advantage, norm),
+        None => hb.advantage.clone(),
+    };
+    let adv = float_tensor(adv, device);
+
+    // Clipped surrogate objective.
+    let log_ratio = keep(out.log_prob) - float_tensor(hb.old_log_prob.clone(), device);
+    let ratio = log_ratio.clone().exp();
+    let pg1 = adv.clone() * ratio.clone();
+    let pg2 = adv * ratio.clamp(1.0 - clip, 1.0 + clip);
+    let pg_loss = pg1.min_pair(pg2).neg().mean();
+
+    // Value loss, optionally on values clipped around the rollout's.
+    let old_v = float_tensor(hb.old_value.clone(), device);
+    let value = match cfg.clip_range_vf {
+        Some(c) => old_v.clone() + (keep(out.value) - old_v).clamp(-c, c),
+        None => keep(out.value),
+    };
+    let v_loss = (value - float_tensor(hb.ret.clone(), device))
+        .powf_scalar(2.0)
+        .mean();
+
+    let (approx_kl, clip_fraction) = ratio_stats(&to_vec(log_ratio.detach()), clip);
+    Some(HeadTerms {
+        pg_loss,
+        v_loss,
+        entropy: keep(out.entropy).mean(),
+        approx_kl,
+        clip_fraction,
+        share: rows.len() as f64 / all.acted.len() as f64,
+    })
+}
+
+/// `value` where it is finite, else the error naming `what` and where.
+fn finite(
+    value: f64,
+    what: impl FnOnce() -> String,
+    epoch: usize,
+    minibatch: usize,
+) -> Result<f64, NonFinite> {
+    match value.is_finite() {
+        true => Ok(value),
+        false => Err(NonFinite {
+            what: what(),
+            epoch,
+            minibatch,
+        }),
+    }
+}
+
 /// A head's entropy coefficient this update: its own or the shared one, scheduled.
 fn ent_coef(cfg: &TrainerConfig, sched: &Schedules, head: &str) -> f64 {
     let own = cfg.head_ent_coef.get(head).copied();
     own.unwrap_or(cfg.ent_coef) * sched.ent_scale
 }
 
+/// Per-head tag prefix: none for a single head (SB3's names), `head/` for several.
 fn prefix(name: &str, heads: usize) -> String {
     if heads == 1 {
         String::new()
