@@ -120,6 +120,57 @@ struct RankState {
 }
 
 impl TrainerState {
+    /// A new run's state, with its envs reset from `seed`.
+    fn fresh(seed: u64, venv: &mut VecEnv, ranks: &dyn Collective) -> Result<Self, TrainError> {
+        distributed::reset_envs(ranks, venv, seed)?;
+        Ok(TrainerState {
+            update: 0,
+            env_steps: 0,
+            rng: distributed::rank_rng(hwmrl_envs::splitmix64(seed ^ 0x5eed), ranks.rank()),
+            curriculum: CurriculumState::default(),
+            episodes: VecDeque::new(),
+            env: None,
+            memory: serde_json::Value::Null,
+            episode_start: vec![true; venv.num_envs()],
+            ranks: Vec::new(),
+        })
+    }
+
+    /// This rank's state in checkpoint `ckpt`; the envs and the agent's memory resume from it.
+    fn resume(
+        ckpt: &Path,
+        venv: &mut VecEnv,
+        memory: &mut impl Memory,
+        ranks: &dyn Collective,
+    ) -> Result<Self, TrainError> {
+        let mut state: TrainerState = checkpoint::load_state(ckpt)?;
+        let written_by = state.ranks.len() + 1;
+        if written_by != ranks.size() {
+            return Err(TrainError::Resume(format!(
+                "{}: written by {written_by} rank(s), resumed with {}; resume with the same number of ranks (`mpirun -np {written_by}`{})",
+                ckpt.display(),
+                ranks.size(),
+                if written_by == 1 { ", or without mpirun" } else { "" },
+            )));
+        }
+        if ranks.rank() > 0 {
+            let own = state.ranks.swap_remove(ranks.rank() - 1);
+            state.set_rank_state(own);
+        }
+        state.ranks.clear();
+        match &state.env {
+            Some(snap) => venv.restore(snap)?,
+            // Envs without snapshots start fresh episodes.
+            None => {
+                let seed = rand::RngCore::next_u64(&mut state.rng);
+                distributed::reset_envs(ranks, venv, seed)?;
+                state.episode_start = vec![true; venv.num_envs()];
+            }
+        }
+        memory.restore(&state.memory).map_err(TrainError::Resume)?;
+        Ok(state)
+    }
+
     fn rank_state(&self) -> RankState {
         RankState {
             rng: self.rng.clone(),
@@ -275,52 +326,19 @@ impl<'a, A: Agent> Trainer<'a, A> {
     ) -> Result<Self, TrainError> {
         let mut optim = crate::adam::Adam::new(exp.trainer.adam_eps as f32).init();
         let mut memory = model.new_memory(venv.num_envs());
-        let n = venv.num_envs();
         venv.select_info(&model.info_read(Phase::Training));
         let (model, state, last_checkpoint) = if opts.resume {
             let ckpt = checkpoint::latest(&opts.run_dir)?;
             let model = checkpoint::load_model(&ckpt, model)?;
             optim = checkpoint::load_optim(&ckpt, optim)?;
-            let mut state: TrainerState = checkpoint::load_state(&ckpt)?;
-            let written_by = state.ranks.len() + 1;
-            if written_by != ranks.size() {
-                return Err(TrainError::Resume(format!(
-                    "{}: written by {written_by} rank(s), resumed with {}; resume with the same number of ranks (`mpirun -np {written_by}`{})",
-                    ckpt.display(),
-                    ranks.size(),
-                    if written_by == 1 { ", or without mpirun" } else { "" },
-                )));
-            }
-            if ranks.rank() > 0 {
-                let own = state.ranks.swap_remove(ranks.rank() - 1);
-                state.set_rank_state(own);
-            }
-            state.ranks.clear();
-            match &state.env {
-                Some(snap) => venv.restore(snap)?,
-                // Envs without snapshots start fresh episodes.
-                None => {
-                    let seed = rand::RngCore::next_u64(&mut state.rng);
-                    distributed::reset_envs(ranks, &mut venv, seed)?;
-                    state.episode_start = vec![true; n];
-                }
-            }
-            memory.restore(&state.memory).map_err(TrainError::Resume)?;
+            let state = TrainerState::resume(&ckpt, &mut venv, &mut memory, ranks)?;
             (model, state, Some(ckpt))
         } else {
-            distributed::reset_envs(ranks, &mut venv, exp.seed)?;
-            let state = TrainerState {
-                update: 0,
-                env_steps: 0,
-                rng: distributed::rank_rng(hwmrl_envs::splitmix64(exp.seed ^ 0x5eed), ranks.rank()),
-                curriculum: CurriculumState::default(),
-                episodes: VecDeque::new(),
-                env: None,
-                memory: serde_json::Value::Null,
-                episode_start: vec![true; n],
-                ranks: Vec::new(),
-            };
-            (model, state, None)
+            (
+                model,
+                TrainerState::fresh(exp.seed, &mut venv, ranks)?,
+                None,
+            )
         };
         let model = distributed::broadcast_module(ranks, model)?;
         let logger = match ranks.rank() {
