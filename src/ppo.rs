@@ -215,29 +215,33 @@ fn head_terms(
         true => x,
         false => x.select(0, int_tensor(&rows, device)),
     };
-    let hb = all.only(&rows);
+    let HeadBatch {
+        old_log_prob,
+        old_value,
+        advantage,
+        ret,
+        ..
+    } = all.only(&rows);
     let adv = match norm {
-        Some(norm) => normalized(&hb.advantage, norm),
-        None => hb.advantage.clone(),
+        Some(norm) => normalized(&advantage, norm),
+        None => advantage,
     };
     let adv = float_tensor(adv, device);
 
     // Clipped surrogate objective.
-    let log_ratio = keep(out.log_prob) - float_tensor(hb.old_log_prob.clone(), device);
+    let log_ratio = keep(out.log_prob) - float_tensor(old_log_prob, device);
     let ratio = log_ratio.clone().exp();
     let pg1 = adv.clone() * ratio.clone();
     let pg2 = adv * ratio.clamp(1.0 - clip, 1.0 + clip);
     let pg_loss = pg1.min_pair(pg2).neg().mean();
 
     // Value loss, optionally on values clipped around the rollout's.
-    let old_v = float_tensor(hb.old_value.clone(), device);
+    let old_v = float_tensor(old_value, device);
     let value = match cfg.clip_range_vf {
         Some(c) => old_v.clone() + (keep(out.value) - old_v).clamp(-c, c),
         None => keep(out.value),
     };
-    let v_loss = (value - float_tensor(hb.ret.clone(), device))
-        .powf_scalar(2.0)
-        .mean();
+    let v_loss = (value - float_tensor(ret, device)).powf_scalar(2.0).mean();
 
     let (approx_kl, clip_fraction) = ratio_stats(&to_vec(log_ratio.detach()), clip);
     Some(HeadTerms {
