@@ -526,7 +526,8 @@ fn the_fixture_report_says_how_the_episodes_went_where_the_evaluations_record_it
 #[test]
 fn the_fixture_report_tests_the_papers_claims_it_has_numbers_for() {
     // The file gives the paper's SPL and CR for hwm alone, and only apartment numbers for ppo:
-    // one claim, SR on apartment, in the same order here (0.740 vs 0.630) but p 0.092.
+    // one claim, SR on apartment, in the same order here (0.740 vs 0.630) but p 0.092, and the
+    // paragraph under the table says so.
     let text = std::fs::read_to_string(fixture().join("expected/fixture.md")).unwrap();
     let (apartment, hm3d) = text.split_once("## hm3d").unwrap();
     let claims = apartment
@@ -540,6 +541,13 @@ fn the_fixture_report_tests_the_papers_claims_it_has_numbers_for() {
         "{claims}"
     );
     assert_eq!(claims.matches("| hwm's ").count(), 1, "{claims}");
+    assert!(
+        claims.contains(
+            "In our world, of the paper's 1 claim here, none holds significantly. 1 keeps the \
+             paper's order, not significantly."
+        ),
+        "{claims}"
+    );
     assert!(!hm3d.contains("The paper's claims"), "{hm3d}");
 }
 
