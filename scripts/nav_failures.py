@@ -9,15 +9,18 @@ own reasons, `cut_off` and `yielded`, are scripts/oracle_failures.py's.) With --
 the contacts went: their onsets and length, the actions taken in contact and in the steps
 before an onset, and for `hwm` traces the local model's risk straight ahead (`risk_dirs[0]`)
 on the step before an onset against its mean over all steps. With --subgoals (`hwm` traces),
-what the high level chose: the kind of node each decision picked and how far away it lay.
+what the high level chose: the kind of node each decision picked and how far away it lay. With
+--locks, the share of steps that turn in place and how the time-outs end (spin-locked,
+wall-locked or otherwise).
 
     hwmrl eval --run-dir RUN --split val --scenario dense --episodes 200 --seed 1000 \
         --trace dense.jsonl --json > dense.json
-    scripts/nav_failures.py dense.jsonl [--episodes] [--contacts] [--subgoals]
+    scripts/nav_failures.py dense.jsonl [--episodes] [--contacts] [--subgoals] [--locks]
 """
 import argparse
 import collections
 import json
+import math
 
 
 def episodes(path):
@@ -93,6 +96,31 @@ def subgoals(eps):
           f"{q(0.1):.2f}-{q(0.9):.2f}")
 
 
+def locks(eps, a):
+    """The share of steps that turn, and how the time-outs end: in place (the robot stays
+    within --radius metres over the last --lock-window steps) turning only ("spin-locked"), in
+    place with contacts with walls ("wall-locked"), or anything else."""
+    turns = sum(r["action"] in (2, 3) for rs in eps.values() for r in rs)
+    steps = sum(len(rs) for rs in eps.values())
+    kinds = collections.Counter()
+    for rs in eps.values():
+        if rs[-1]["action"] == 0:
+            continue
+        tail = rs[-a.lock_window:]
+        start = tail[0]["pose"][:2]
+        in_place = all(math.dist(r["pose"][:2], start) < a.radius for r in tail)
+        if in_place and all(r["action"] in (2, 3) for r in tail):
+            kinds["spin-locked"] += 1
+        elif in_place and any(r.get("contact_static", 0) > 0 for r in tail):
+            kinds["wall-locked"] += 1
+        else:
+            kinds["other"] += 1
+    print(f"  turning steps: {turns} of {steps} ({turns / max(1, steps):.3f})")
+    n = len(eps)
+    print("  time-outs: " + ", ".join(f"{k} {kinds[k]} ({kinds[k] / n:.3f})"
+                                      for k in ("spin-locked", "wall-locked", "other")))
+
+
 def ending(rs, a):
     last = rs[-1]
     if last["action"] == 0:
@@ -116,6 +144,10 @@ def main():
     ap.add_argument("--episodes", action="store_true", help="one line per failed episode")
     ap.add_argument("--contacts", action="store_true", help="how the moving contacts went")
     ap.add_argument("--subgoals", action="store_true", help="what the high level chose (hwm)")
+    ap.add_argument("--locks", action="store_true",
+                    help="the share of turning steps, and time-outs spent in place")
+    ap.add_argument("--lock-window", type=int, default=100)
+    ap.add_argument("--radius", type=float, default=0.3)
     a = ap.parse_args()
     kinds = collections.Counter()
     contact = 0
@@ -137,6 +169,8 @@ def main():
         contacts(eps)
     if a.subgoals:
         subgoals(eps)
+    if a.locks:
+        locks(eps, a)
     if a.episodes:
         for row in failed:
             print(row)
