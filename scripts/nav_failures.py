@@ -36,6 +36,7 @@ def episodes(path):
 
 
 ACTIONS = ["stop", "forward", "left", "right"]
+TURNS = (ACTIONS.index("left"), ACTIONS.index("right"))
 
 
 def in_contact(r):
@@ -100,16 +101,16 @@ def locks(eps, a):
     """The share of steps that turn, and how the time-outs end: in place (the robot stays
     within --radius metres over the last --lock-window steps) turning only ("spin-locked"), in
     place with contacts with walls ("wall-locked"), or anything else."""
-    turns = sum(r["action"] in (2, 3) for rs in eps.values() for r in rs)
+    turns = sum(r["action"] in TURNS for rs in eps.values() for r in rs)
     steps = sum(len(rs) for rs in eps.values())
     kinds = collections.Counter()
     for rs in eps.values():
-        if rs[-1]["action"] == 0:
+        if ACTIONS[rs[-1]["action"]] == "stop":
             continue
         tail = rs[-a.lock_window:]
         start = tail[0]["pose"][:2]
         in_place = all(math.dist(r["pose"][:2], start) < a.radius for r in tail)
-        if in_place and all(r["action"] in (2, 3) for r in tail):
+        if in_place and all(r["action"] in TURNS for r in tail):
             kinds["spin-locked"] += 1
         elif in_place and any(r.get("contact_static", 0) > 0 for r in tail):
             kinds["wall-locked"] += 1

@@ -69,10 +69,14 @@ struct Claim {
 struct Ours {
     means: (f64, f64),
     p: Option<f64>,
-    verdict: Option<Verdict>,
 }
 
 impl Claim {
+    fn verdict(&self) -> Option<Verdict> {
+        let o = self.ours.as_ref()?;
+        Verdict::of(self.paper, o.means, o.p)
+    }
+
     fn cells(&self) -> Vec<String> {
         let (p_ref, p_m) = self.paper;
         let mut line = vec![self.text.clone(), format!("{p_ref:.3} vs {p_m:.3}")];
@@ -80,7 +84,9 @@ impl Claim {
             Some(o) => [
                 format!("{:.3} vs {:.3}", o.means.0, o.means.1),
                 o.p.map_or("–".into(), format_p),
-                o.verdict.map_or("–", |v| v.text(o.p.is_some())).to_string(),
+                self.verdict()
+                    .map_or("–", |v| v.text(o.p.is_some()))
+                    .to_string(),
             ],
             None => ["–".into(), "–".into(), "not measured yet".into()],
         });
@@ -126,14 +132,9 @@ fn claims(spec: &ExperimentSpec, results: &Collected, family: &str) -> Vec<Claim
             let ours = results
                 .entry(reference, reference, family, &scenario, metric)
                 .zip(results.entry(&m.name, reference, family, &scenario, metric))
-                .map(|(r, e)| {
-                    let p = e.welch.map(|w| w.p_two_sided);
-                    let means = (r.summary.mean, e.summary.mean);
-                    Ours {
-                        means,
-                        p,
-                        verdict: Verdict::of((p_ref, p_m), means, p),
-                    }
+                .map(|(r, e)| Ours {
+                    means: (r.summary.mean, e.summary.mean),
+                    p: e.welch.map(|w| w.p_two_sided),
                 });
             claims.push(Claim {
                 text: format!("{reference}'s {} {word} {}'s", metric.label(), m.name),
@@ -178,12 +179,8 @@ pub fn table(spec: &ExperimentSpec, results: &Collected, family: &str) -> String
 /// The paragraph under the claims table: how many hold, keep the order, turn it round or are
 /// contradicted, citing the significant ones with their means and p.
 fn summary(claims: &[Claim]) -> String {
-    let with = |v: Verdict| -> Vec<&Claim> {
-        claims
-            .iter()
-            .filter(|c| c.ours.as_ref().is_some_and(|o| o.verdict == Some(v)))
-            .collect()
-    };
+    let with =
+        |v: Verdict| -> Vec<&Claim> { claims.iter().filter(|c| c.verdict() == Some(v)).collect() };
     let cite = |cs: &[&Claim]| cs.iter().map(|c| c.cited()).collect::<Vec<_>>().join("; ");
     let (holds, contradicted) = (with(Verdict::Holds), with(Verdict::Contradicted));
     let (same, opposite) = (
@@ -279,31 +276,25 @@ mod tests {
         assert_eq!(one_seed.text(true), "same order, not significant");
     }
 
-    fn claim(text: &str, means: (f64, f64), p: f64, verdict: Verdict) -> Claim {
+    fn claim(text: &str, paper: (f64, f64), means: (f64, f64), p: f64) -> Claim {
         Claim {
             text: text.into(),
-            paper: (0.75, 0.63),
-            ours: Some(Ours {
-                means,
-                p: Some(p),
-                verdict: Some(verdict),
-            }),
+            paper,
+            ours: Some(Ours { means, p: Some(p) }),
         }
     }
 
     #[test]
     fn the_summary_counts_every_verdict_and_cites_the_significant_ones() {
+        // Verdicts follow from the paper's order, ours and p: the paper puts a above b and c
+        // in SR and SPL, and a's CR below c's.
+        let (up, cr) = ((0.75, 0.63), (0.20, 0.31));
         let claims = [
-            claim("a's SR above b's", (0.7, 0.6), 0.01, Verdict::Holds),
-            claim("a's SPL above b's", (0.7, 0.6), 0.2, Verdict::SameOrder),
-            claim("a's SR above c's", (0.5, 0.6), 0.3, Verdict::Opposite),
-            claim("a's SPL above c's", (0.5, 0.6), 0.4, Verdict::Opposite),
-            claim(
-                "a's CR below c's",
-                (0.3, 0.1),
-                0.0004,
-                Verdict::Contradicted,
-            ),
+            claim("a's SR above b's", up, (0.7, 0.6), 0.01), // holds
+            claim("a's SPL above b's", up, (0.7, 0.6), 0.2), // same order
+            claim("a's SR above c's", up, (0.5, 0.6), 0.3),  // other way
+            claim("a's SPL above c's", up, (0.5, 0.6), 0.4), // other way
+            claim("a's CR below c's", cr, (0.3, 0.1), 0.0004), // contradicted
             Claim {
                 text: "a's SR above d's".into(),
                 paper: (0.75, 0.7),
