@@ -231,6 +231,12 @@ const CASES: &[Case] = &[
         expect: "exp.yaml:3: agent.risk_block: must be in (0, 1), got 1",
     },
     Case {
+        name: "risk patience without the risk block",
+        files: &[("exp.yaml", "agent:\n  name: hwm\n  risk_patience: 6\n")],
+        args: &[],
+        expect: "exp.yaml:3: agent.risk_patience: needs risk_block",
+    },
+    Case {
         name: "zero-width hidden layer",
         files: &[("exp.yaml", "agent: {name: mlp, hidden: [64, 0]}\n")],
         args: &[],

@@ -150,37 +150,49 @@ fn the_stop_gate_is_the_policy_act_and_evaluate_share() {
 
 /// With the risk block, `evaluate` applies the FORWARD mask `act` stored (not one recomputed
 /// from the update's weights), and no blocked row walked forward. At τ = 0.5 a fresh risk
-/// head blocks some rows and not others.
+/// head blocks some rows and not others. With a patience of 1 step no env is blocked twice in
+/// a row, and the update still sees the mask that acted.
 #[test]
 fn the_risk_block_is_the_mask_act_stored() {
     use hwmrl_agents::hwm::consistency::FORWARD;
     let device = Device::flex();
-    let mut cfg = small();
-    cfg.risk_block = Some(0.5);
-    let (a, spaces) = agent(&cfg, &device);
-    let (mut batch, stored) = rollout(&a, &spaces, 24, 2, 10);
-    let field = a.extras_space().index_of("forward_blocked").unwrap();
-    let Buffer::F32(blocked) = batch.extras.fields[field].clone() else {
-        panic!("forward_blocked is f32")
-    };
-    let n = blocked.iter().filter(|&&b| b == 1.0).count();
-    assert!(
-        n > 0 && n < blocked.len(),
-        "{n} of {} blocked",
-        blocked.len()
-    );
-    let low = &batch.actions[1];
-    assert!(blocked
-        .iter()
-        .zip(low)
-        .all(|(&b, &action)| b == 0.0 || action != FORWARD));
-    let evaluated = to_vec(a.evaluate(&batch).heads[1].log_prob.clone());
-    assert_close(&stored[1], &evaluated, "low level");
-    // Cleared, the update's policy is another one in the blocked rows only.
-    batch.extras.fields[field] = Buffer::F32(vec![0.0; blocked.len()]);
-    let cleared = to_vec(a.evaluate(&batch).heads[1].log_prob.clone());
-    for ((&b, x), y) in blocked.iter().zip(&evaluated).zip(&cleared) {
-        assert_eq!(b == 1.0, (x - y).abs() > 1e-6, "blocked {b}: {x} vs {y}");
+    let envs = 2;
+    for patience in [None, Some(1)] {
+        let mut cfg = small();
+        cfg.risk_block = Some(0.5);
+        cfg.risk_patience = patience;
+        let (a, spaces) = agent(&cfg, &device);
+        let (mut batch, stored) = rollout(&a, &spaces, 24, envs, 10);
+        let field = a.extras_space().index_of("forward_blocked").unwrap();
+        let Buffer::F32(blocked) = batch.extras.fields[field].clone() else {
+            panic!("forward_blocked is f32")
+        };
+        let n = blocked.iter().filter(|&&b| b == 1.0).count();
+        assert!(
+            n > 0 && n < blocked.len(),
+            "{n} of {} blocked",
+            blocked.len()
+        );
+        if patience.is_some() {
+            // Rows are time-major; episodes restart every 10 steps, and with them the count.
+            let twice = (envs..blocked.len())
+                .filter(|row| row / envs % 10 != 0)
+                .any(|row| blocked[row] == 1.0 && blocked[row - envs] == 1.0);
+            assert!(!twice, "blocked twice in a row: {blocked:?}");
+        }
+        let low = &batch.actions[1];
+        assert!(blocked
+            .iter()
+            .zip(low)
+            .all(|(&b, &action)| b == 0.0 || action != FORWARD));
+        let evaluated = to_vec(a.evaluate(&batch).heads[1].log_prob.clone());
+        assert_close(&stored[1], &evaluated, "low level");
+        // Cleared, the update's policy is another one in the blocked rows only.
+        batch.extras.fields[field] = Buffer::F32(vec![0.0; blocked.len()]);
+        let cleared = to_vec(a.evaluate(&batch).heads[1].log_prob.clone());
+        for ((&b, x), y) in blocked.iter().zip(&evaluated).zip(&cleared) {
+            assert_eq!(b == 1.0, (x - y).abs() > 1e-6, "blocked {b}: {x} vs {y}");
+        }
     }
 }
 

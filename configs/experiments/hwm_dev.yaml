@@ -71,6 +71,9 @@ methods:
   # kept its dense SR (0.715 against 0.725) at a dense CR of 0.360 against 0.135. Not adopted.
   - name: high_detach
     config: configs/dev/hwm_high_detach.yaml
+  # The risk block with a patience of 12 steps, trained with (`--only 'patient/*'`).
+  - name: patient
+    config: configs/dev/hwm_patient.yaml
 reference: ppo_e2e
 seeds: [0, 1, 2]
 # The same validation curves as table1 and table2 (the full model's are in results/table1/hwm).

@@ -194,6 +194,7 @@ impl HwmAgent {
             weights: AdaptiveWeights::new(&self.cfg),
             risk_errors: RiskErrors::default(),
             feasibility: Vec::new(),
+            blocked_for: 0,
         }
     }
 
@@ -237,7 +238,8 @@ impl HwmAgent {
             ),
             None => HighStep::toward_goal(&self.goal_of(obs), memory.tracing),
         };
-        // The low level's action toward the sub-goal.
+        // The low level's action toward the sub-goal, FORWARD masked where the risk blocks it.
+        self.forward_mask(local.as_ref(), memory, &mut extras);
         let low = self.low_step(
             &step,
             &high.subgoals,
@@ -551,10 +553,7 @@ impl Agent for HwmAgent {
         if self.global.is_some() {
             heads.push(self.high_eval(batch, h.clone(), local.as_ref()));
         }
-        let blocked = match self.cfg.risk_block {
-            Some(_) => f32s(&batch.extras, self.extra("forward_blocked")),
-            None => Vec::new(),
-        };
+        let blocked = self.stored_block(&batch.extras);
         let (logits, value) = self.low_forward(h, subgoal, local.as_ref(), &batch.obs, &blocked);
         if self.global.is_some() {
             let sub = f32s(&batch.extras, self.extra("subgoal"));

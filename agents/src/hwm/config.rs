@@ -71,6 +71,11 @@ pub struct HwmConfig {
     /// cannot learn around a mask. The mask of each step is stored at act time, so the update
     /// sees the policy that acted. `null` turns it off.
     pub risk_block: Option<f32>,
+    /// The risk block masks FORWARD for at most this many steps in a row; then the low level
+    /// may walk on (its shield still applies) until the risk ahead falls below the threshold.
+    /// A pedestrian beside the robot makes σ(r̂) high in every direction, and, waiting on it,
+    /// the robot would wait forever. `null`: no limit.
+    pub risk_patience: Option<usize>,
     /// The low level may STOP only where its goal sensor reads at most the env's success
     /// distance ([`crate::stop_gate`]); without it agents learned to end episodes beside
     /// pedestrians, far from the goal.
@@ -129,6 +134,7 @@ impl Default for HwmConfig {
             risk_shield: 0.0,
             risk_shield_relative: false,
             risk_block: None,
+            risk_patience: None,
             stop_gate: false,
             success_distance: hwmrl_envs::nav::NavConfig::default().success_distance,
             goal_bias: 0.0,
@@ -206,6 +212,14 @@ impl HwmConfig {
             })?;
             check(self.local_model, "risk_block", || {
                 "needs local_model: true".to_string()
+            })?;
+        }
+        if let Some(steps) = self.risk_patience {
+            check(self.risk_block.is_some(), "risk_patience", || {
+                "needs risk_block".to_string()
+            })?;
+            check(steps > 0, "risk_patience", || {
+                "must be at least 1".to_string()
             })?;
         }
         in_range("goal_bias", self.goal_bias.into(), -20.0, 20.0)?;

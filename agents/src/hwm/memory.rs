@@ -25,6 +25,9 @@ pub struct EnvState {
     pub risk_errors: RiskErrors,
     #[serde(default)]
     pub feasibility: Vec<f32>,
+    /// Steps in a row the risk block has masked FORWARD (`risk_patience`).
+    #[serde(default)]
+    pub blocked_for: usize,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

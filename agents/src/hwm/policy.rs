@@ -10,6 +10,7 @@ use super::agent::{f32s, HwmAgent, Step, Subgoal};
 use super::config::HwmConfig;
 use super::consistency::FORWARD;
 use super::local_model::{LocalPrediction, LocalStep};
+use super::memory::HwmMemory;
 use crate::activation::sigmoid;
 use crate::agent::HeadAct;
 use crate::distribution::{choose, mask_action};
@@ -156,6 +157,25 @@ pub fn forward_blocked(risk: &Tensor<2>, tau: f32) -> Vec<f32> {
     ahead.iter().map(|&x| f32::from(u8::from(x > at))).collect()
 }
 
+/// The risk block's mask under `patience`: `risky` (per env, 1 where σ(r̂) ahead exceeds the
+/// block's threshold) with each env's count of risky steps in a row moved on, and 0 wherever
+/// that count has passed `patience` (`None`: never).
+pub fn patient_block(
+    risky: &[f32],
+    blocked_for: &mut [usize],
+    patience: Option<usize>,
+) -> Vec<f32> {
+    risky
+        .iter()
+        .zip(blocked_for)
+        .map(|(&r, count)| {
+            *count = if r > 0.5 { *count + 1 } else { 0 };
+            let waits = *count > 0 && patience.is_none_or(|p| *count <= p);
+            f32::from(u8::from(waits))
+        })
+        .collect()
+}
+
 /// `logits` `[rows, 4]` with FORWARD masked in the rows where `blocked` is 1.
 pub fn block_forward(logits: Tensor<2>, blocked: &[f32]) -> Tensor<2> {
     mask_action(logits, FORWARD, |row| blocked[row] > 0.5)
@@ -225,8 +245,37 @@ impl HwmAgent {
             .collect()
     }
 
-    /// The low level: its action toward each env's sub-goal, from the state and the local
-    /// model's outputs; stores the sub-goal for the update.
+    /// The risk block's FORWARD mask per env under `risk_patience`, moving on each env's
+    /// count of blocked steps; stored in `extras` for the low level and the update.
+    pub(super) fn forward_mask(
+        &self,
+        local: Option<&LocalStep>,
+        memory: &mut HwmMemory,
+        extras: &mut ObsBatch,
+    ) {
+        let (Some(tau), Some(l)) = (self.cfg.risk_block, local) else {
+            return;
+        };
+        let risky = forward_blocked(&l.prediction.risk, tau);
+        let mut counts: Vec<usize> = memory.envs.iter().map(|e| e.blocked_for).collect();
+        let blocked = patient_block(&risky, &mut counts, self.cfg.risk_patience);
+        for (env, count) in memory.envs.iter_mut().zip(counts) {
+            env.blocked_for = count;
+        }
+        self.put(extras, "forward_blocked", blocked);
+    }
+
+    /// The risk block's mask as [`Self::forward_mask`] stored it (empty without the block).
+    pub(super) fn stored_block(&self, extras: &ObsBatch) -> Vec<f32> {
+        match self.cfg.risk_block {
+            Some(_) => f32s(extras, self.extra("forward_blocked")),
+            None => Vec::new(),
+        }
+    }
+
+    /// The low level: its action toward each env's sub-goal, from the state, the local
+    /// model's outputs and the risk block's mask ([`Self::forward_mask`], in `extras`); stores
+    /// the sub-goal for the update.
     pub(super) fn low_step(
         &self,
         step: &Step,
@@ -243,13 +292,7 @@ impl HwmAgent {
             .collect();
         self.put(extras, "subgoal", sub.clone());
         let prediction = local.map(|l| &l.prediction);
-        let blocked = match (self.cfg.risk_block, prediction) {
-            (Some(tau), Some(p)) => forward_blocked(&p.risk, tau),
-            _ => Vec::new(),
-        };
-        if self.cfg.risk_block.is_some() {
-            self.put(extras, "forward_blocked", blocked.clone());
-        }
+        let blocked = self.stored_block(extras);
         let (logits, value) = self.low_forward(
             step.h.clone(),
             tensor2(sub, rows, 3, &device_of(self)),
@@ -319,6 +362,22 @@ mod tests {
         let mut want = [0.0; 12];
         want[2 * 4 + FORWARD] = MASKED;
         assert_eq!(out, want);
+    }
+
+    #[test]
+    fn patience_lifts_the_block_until_the_risk_ahead_falls() {
+        // One env, risky for 5 steps, then clear, then risky again; patience 2.
+        let risky = [1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0];
+        let mut count = [0];
+        let masks: Vec<f32> = risky
+            .iter()
+            .flat_map(|&r| patient_block(&[r], &mut count, Some(2)))
+            .collect();
+        assert_eq!(masks, [1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+        // Without patience the block holds as long as the risk.
+        let mut count = [0, 7];
+        assert_eq!(patient_block(&[1.0, 0.0], &mut count, None), [1.0, 0.0]);
+        assert_eq!(count, [1, 0]);
     }
 
     #[test]
