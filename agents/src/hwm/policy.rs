@@ -160,9 +160,9 @@ pub fn forward_blocked(risk: &Tensor<2>, tau: f32) -> Vec<f32> {
 /// The risk block's mask under `patience`: `risky` (per env, 1 where σ(r̂) ahead exceeds the
 /// block's threshold) with each env's count of risky steps in a row moved on, and 0 wherever
 /// that count has passed `patience` (`None`: never).
-pub fn patient_block(
+pub fn patient_block<'a>(
     risky: &[f32],
-    blocked_for: &mut [usize],
+    blocked_for: impl IntoIterator<Item = &'a mut usize>,
     patience: Option<usize>,
 ) -> Vec<f32> {
     risky
@@ -257,11 +257,8 @@ impl HwmAgent {
             return;
         };
         let risky = forward_blocked(&l.prediction.risk, tau);
-        let mut counts: Vec<usize> = memory.envs.iter().map(|e| e.blocked_for).collect();
-        let blocked = patient_block(&risky, &mut counts, self.cfg.risk_patience);
-        for (env, count) in memory.envs.iter_mut().zip(counts) {
-            env.blocked_for = count;
-        }
+        let counts = memory.envs.iter_mut().map(|e| &mut e.blocked_for);
+        let blocked = patient_block(&risky, counts, self.cfg.risk_patience);
         self.put(extras, "forward_blocked", blocked);
     }
 
