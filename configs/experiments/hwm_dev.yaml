@@ -71,7 +71,11 @@ methods:
   # kept its dense SR (0.715 against 0.725) at a dense CR of 0.360 against 0.135. Not adopted.
   - name: high_detach
     config: configs/dev/hwm_high_detach.yaml
-  # The risk block with a patience of 12 steps, trained with (`--only 'patient/*'`).
+  # The risk block with a patience of 12 steps, trained with (`--only 'patient/*'`). Seeds 0-1
+  # lost SR on every preset (dense 0.615 and 0.655 against ent_linear's 0.745 and 0.725) for a
+  # dense CR of 0.135 and 0.095 against 0.165 and 0.135: not adopted. The same filter applied at
+  # evaluation to policies trained without it is the better trade-off
+  # (docs/measurements-2026-12.md, "A patient risk block").
   - name: patient
     config: configs/dev/hwm_patient.yaml
 reference: ppo_e2e
