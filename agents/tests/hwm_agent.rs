@@ -150,8 +150,8 @@ fn the_stop_gate_is_the_policy_act_and_evaluate_share() {
 
 /// With the risk block, `evaluate` applies the FORWARD mask `act` stored (not one recomputed
 /// from the update's weights), and no blocked row walked forward. At τ = 0.5 a fresh risk
-/// head blocks some rows and not others. With a patience of 1 step no env is blocked twice in
-/// a row, and the update still sees the mask that acted.
+/// head blocks some rows and not others, some envs on consecutive steps; with a patience of 1
+/// step none is blocked twice in a row, and the update still sees the mask that acted.
 #[test]
 fn the_risk_block_is_the_mask_act_stored() {
     use hwmrl_agents::hwm::consistency::FORWARD;
@@ -173,13 +173,11 @@ fn the_risk_block_is_the_mask_act_stored() {
             "{n} of {} blocked",
             blocked.len()
         );
-        if patience.is_some() {
-            // Rows are time-major; episodes restart every 10 steps, and with them the count.
-            let twice = (envs..blocked.len())
-                .filter(|row| row / envs % 10 != 0)
-                .any(|row| blocked[row] == 1.0 && blocked[row - envs] == 1.0);
-            assert!(!twice, "blocked twice in a row: {blocked:?}");
-        }
+        // Rows are time-major; episodes restart every 10 steps, and with them the count.
+        let twice = (envs..blocked.len())
+            .filter(|row| row / envs % 10 != 0)
+            .any(|row| blocked[row] == 1.0 && blocked[row - envs] == 1.0);
+        assert_eq!(twice, patience.is_none(), "{patience:?}: {blocked:?}");
         let low = &batch.actions[1];
         assert!(blocked
             .iter()
