@@ -278,8 +278,8 @@ impl HwmAgent {
             // The share of steps the low level steers for the goal itself.
             ("subgoal_is_goal".into(), at_goal),
         ];
-        if self.cfg.risk_block.is_some() {
-            let blocked = f32s(&extras, self.extra("forward_blocked"));
+        let blocked = self.stored_block(&extras);
+        if !blocked.is_empty() {
             diagnostics.push(("forward_blocked".into(), blocked));
         }
         Act {

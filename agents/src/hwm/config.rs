@@ -2,7 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use hwmrl_envs::check::{check, in_range, non_negative, positive, unit, within, Invalid};
+use hwmrl_envs::check::{
+    at_least_one, check, in_range, non_negative, positive, unit, within, Invalid,
+};
 
 use super::safety::Adapt;
 use crate::encoder::EncoderConfig;
@@ -218,9 +220,7 @@ impl HwmConfig {
             check(self.risk_block.is_some(), "risk_patience", || {
                 "needs risk_block".to_string()
             })?;
-            check(steps > 0, "risk_patience", || {
-                "must be at least 1".to_string()
-            })?;
+            at_least_one("risk_patience", steps)?;
         }
         in_range("goal_bias", self.goal_bias.into(), -20.0, 20.0)?;
         for (name, range, start) in [

@@ -169,8 +169,9 @@ pub fn patient_block<'a>(
         .iter()
         .zip(blocked_for)
         .map(|(&r, count)| {
-            *count = if r > 0.5 { *count + 1 } else { 0 };
-            let waits = *count > 0 && patience.is_none_or(|p| *count <= p);
+            let risky = r > 0.5;
+            *count = if risky { *count + 1 } else { 0 };
+            let waits = risky && patience.is_none_or(|p| *count <= p);
             f32::from(u8::from(waits))
         })
         .collect()
