@@ -431,6 +431,68 @@ fn a_method_with_results_from_shares_the_cells_of_another_experiments_row() {
     assert_eq!(std::fs::read(cell.join("cell.json")).unwrap(), before);
 }
 
+#[test]
+fn a_method_evaluating_anothers_runs_with_its_eval_set_trains_nothing_and_is_stale_when_it_changes(
+) -> std::io::Result<()> {
+    let tmp = common::tempdir();
+    let file = tmp.path().join("blocked.yaml");
+    // hwm's risk block at a threshold an untrained model's risk exceeds everywhere: FORWARD is
+    // never taken.
+    let write = |blocked: &str| {
+        let methods = ["name: hwm", blocked];
+        let text = tiny_experiment(&methods, "[0]", 64, 4)
+            .replace("ppo_nav.yaml", "hwm_nav.yaml")
+            .replace("eval: {", "eval: {policy: sample, ");
+        std::fs::write(&file, text)
+    };
+    let results = tmp.path().join("results/blocked");
+    let cell = |method: &str| results.join(method).join("apartment/seed-0");
+    let read = |method: &str, rel: &str| std::fs::read_to_string(cell(method).join(rel));
+    let json = |method: &str, rel: &str| {
+        serde_json::from_str::<serde_json::Value>(&read(method, rel).unwrap()).unwrap()
+    };
+    let dense = |method: &str| json(method, "eval/dense.json");
+    let walked = |method: &str| dense(method)["metrics"]["path_length"].as_f64().unwrap();
+
+    write("name: blocked, runs_from: hwm, eval_set: {agent.risk_block: 0.001}").unwrap();
+    succeed(run(&file, tmp.path()).args(["--jobs", "2"]));
+    assert!(!tmp.path().join("runs/blocked/blocked").exists(), "one run");
+    let info = json("blocked", "cell.json");
+    assert_eq!(info["env_steps_trained"], 0, "not trained again: {info}");
+    assert_eq!(read("blocked", "config.yaml")?, read("hwm", "config.yaml")?);
+    assert!(read("hwm", "eval_config.yaml").is_err());
+    assert!(read("blocked", "eval_config.yaml")?.contains("risk_block: 0.001"));
+    assert_eq!(walked("blocked"), 0.0);
+    assert!(walked("hwm") > 0.0);
+    let docs = tmp.path().join("docs");
+    succeed(&mut report(&file, &tmp.path().join("results"), &docs));
+    let text = std::fs::read_to_string(docs.join("blocked.md"))?;
+    assert!(
+        text.contains("hwm_nav.yaml`, evaluated with `agent.risk_block: 0.001`)"),
+        "{text}"
+    );
+
+    // Without the block its result is stale; the rerun evaluates the same run as hwm's.
+    write("name: blocked, runs_from: hwm").unwrap();
+    let out = succeed(run(&file, tmp.path()).arg("--dry-run"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(
+            "blocked/apartment/seed-0: its result was evaluated with other agent settings (`eval_set`)"
+        ),
+        "{stderr}"
+    );
+    assert!(stderr.contains("1 with a result, 1 to run"), "{stderr}");
+    succeed(&mut run(&file, tmp.path()));
+    assert!(read("blocked", "eval_config.yaml").is_err());
+    assert_eq!(
+        dense("blocked"),
+        dense("hwm"),
+        "the same run, the same episodes"
+    );
+    Ok(())
+}
+
 /// The fixture: hand-made result folders of two methods on two families, three seeds (one
 /// missing), with validation curves; its report and figures are committed beside it.
 fn fixture() -> PathBuf {

@@ -78,6 +78,30 @@ const CASES: &[Case] = &[
         in_report: true,
     },
     Case {
+        name: "an evaluation-only override of the env",
+        text: "methods:\n  - name: a\n    config: '{ws}/configs/ppo_nav.yaml'\n    eval_set: {env.nav.max_steps: 5}\nseeds: [0]\nfamilies: {apartment: {}}\n",
+        expect: ":4: methods.0.eval_set.env.nav.max_steps: evaluation-only overrides may set `agent.` keys only",
+        in_report: true,
+    },
+    Case {
+        name: "an evaluation-only override the method's agent does not have",
+        text: "methods:\n  - name: a\n    config: '{ws}/configs/ppo_nav.yaml'\n    eval_set: {agent.risk_patience: 12}\nseeds: [0]\nfamilies: {apartment: {}}\n",
+        expect: ":4: methods.0.eval_set.agent.risk_patience: agent.risk_patience: unknown key",
+        in_report: false,
+    },
+    Case {
+        name: "runs_from naming no other method",
+        text: "methods:\n  - {name: a, config: '{ws}/configs/ppo_nav.yaml', runs_from: a}\nseeds: [0]\nfamilies: {apartment: {}}\n",
+        expect: ":2: methods.0.runs_from: `a`: must name another method of this file (methods: a)",
+        in_report: true,
+    },
+    Case {
+        name: "runs_from of a method trained with another config",
+        text: "methods:\n  - {name: a, config: '{ws}/configs/ppo_nav.yaml'}\n  - {name: b, config: '{ws}/configs/hwm_nav.yaml', runs_from: a}\nseeds: [0]\nfamilies: {apartment: {}}\n",
+        expect: ":3: methods.1.runs_from: `a` trains a/apartment/seed-0 with another config than `b`",
+        in_report: false,
+    },
+    Case {
         name: "a method name that is no folder name",
         text: "methods:\n  - {name: 'a/b', config: '{ws}/configs/ppo_nav.yaml'}\nseeds: [0]\nfamilies: {apartment: {}}\n",
         expect: ":2: methods.0.name: `a/b`: must be a folder name",

@@ -1,7 +1,11 @@
 # Issue 15's acceptance: hwm against the two flat baselines in the dynamic scenes, 1,000 greedy
-# test episodes per preset (table1 uses 200), seeds 0-2, hwm the reference of Welch's tests.
-# Training and validation are table1's (`set` below is the same), so a table1 run directory of
-# the same method and seed can be copied to runs/dynamic/ and is evaluated without retraining.
+# test episodes per preset (table1 uses 200), seeds 0-2. hwm_filter is hwm's trained runs
+# evaluated with the risk filter chosen on the validation split (docs/measurements-2026-12.md,
+# "A patient risk block"): FORWARD masked where the local model's σ(r̂) ahead exceeds 0.98, for
+# at most 12 steps in a row, and no STOP beyond the success distance. It is the reference of
+# Welch's tests. Training and validation are table1's (`set` below is the same), so a table1 run
+# directory of the same method and seed can be copied to runs/dynamic/ and is evaluated without
+# retraining.
 #
 #   hwmrl experiment run configs/experiments/dynamic.yaml [--only 'ppo_e2e/*'] [--jobs 2]
 #   hwmrl experiment report configs/experiments/dynamic.yaml   # docs/results/dynamic.md
@@ -9,11 +13,15 @@
 methods:
   - name: hwm
     config: configs/hwm_nav.yaml
+  - name: hwm_filter
+    config: configs/hwm_nav.yaml
+    runs_from: hwm
+    eval_set: {agent.risk_block: 0.98, agent.risk_patience: 12, agent.stop_gate: true}
   - name: ppo_e2e
     config: configs/ppo_nav.yaml
   - name: single_wm
     config: configs/baselines/single_wm.yaml
-reference: hwm
+reference: hwm_filter
 seeds: [0, 1, 2]
 set: {validation.every_steps: 150000, validation.episodes: 100}
 families:

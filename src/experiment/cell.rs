@@ -11,7 +11,7 @@ use hwmrl_envs::nav::ObstaclePreset;
 
 use super::results::{self, seed_folder};
 use super::spec::{EvalProtocol, LoadedSpec};
-use crate::config::{ConfigError, EnvConfig, Experiment, Loaded};
+use crate::config::{to_yaml, ConfigError, EnvConfig, Experiment, Loaded};
 use crate::preflight;
 
 /// One cell and its config, ready to train.
@@ -21,9 +21,15 @@ pub struct Cell {
     pub family: String,
     pub seed: u64,
     pub config: Experiment,
+    /// What the cell is evaluated with: `config` and the method's `eval_set`.
+    pub eval_config: Experiment,
     /// `EXPERIMENT/METHOD/FAMILY`, below the results and runs roots: the method's own, or
     /// that of the row it shares its results with.
     pub folder: PathBuf,
+    /// The same below the runs root: `folder`, or that of the method whose runs it evaluates.
+    pub run_folder: PathBuf,
+    /// Whether the cell evaluates another method's runs (`runs_from`).
+    pub shares_run: bool,
 }
 
 impl Cell {
@@ -38,16 +44,21 @@ impl Cell {
         root.join(&self.folder)
     }
 
-    /// The cell's own folder below `root` (its run directory, or its result folder).
+    /// The cell's result folder below the results root `root`.
     pub fn dir(&self, root: &Path) -> PathBuf {
         self.parent(root).join(seed_folder(self.seed))
+    }
+
+    /// The cell's run directory below the runs root `root`.
+    pub fn run_dir(&self, root: &Path) -> PathBuf {
+        root.join(&self.run_folder).join(seed_folder(self.seed))
     }
 
     /// Why the cell's result below `results` is stale (of another config than the cell's, or
     /// not of `eval`); `None` when it is current or there is none.
     pub fn stale_result(&self, results: &Path, eval: &EvalProtocol) -> Option<String> {
         results::is_done(&self.parent(results), self.seed)
-            .then(|| results::difference(&self.dir(results), &self.config, eval))
+            .then(|| results::difference(&self.dir(results), &self.config, &self.eval_config, eval))
             .flatten()
     }
 }
@@ -99,26 +110,33 @@ pub fn eval_env(base: &EnvConfig, eval: &EvalProtocol, case: EvalCase) -> EnvCon
     env
 }
 
+/// A `--set` argument and the experiment-file key that set it (`None`: the runner's own).
+type SetArg = (String, Option<String>);
+
 /// The `--set` arguments of a cell: its family, the experiment's overrides, the family's,
-/// then the seed. Each comes with the experiment-file key that set it.
-fn cell_sets(spec: &LoadedSpec, family: &str, seed: u64) -> Vec<(String, Option<String>)> {
+/// then the seed.
+fn cell_sets(spec: &LoadedSpec, family: &str, seed: u64) -> Vec<SetArg> {
     let s = spec.spec();
     let mut sets = vec![(format!("env.nav.family={family}"), None)];
-    let overrides = [
-        ("set".to_string(), &s.set),
-        (format!("families.{family}.set"), &s.families[family].set),
-    ];
-    for (prefix, map) in overrides {
-        for (k, v) in map {
-            let key = k.as_str().unwrap_or_default();
-            sets.push((
-                format!("{key}={}", yaml_value(v)),
-                Some(format!("{prefix}.{key}")),
-            ));
-        }
-    }
+    push_sets(&mut sets, "set", &s.set);
+    push_sets(
+        &mut sets,
+        &format!("families.{family}.set"),
+        &s.families[family].set,
+    );
     sets.push((format!("seed={seed}"), None));
     sets
+}
+
+/// `map`'s overrides as `--set` arguments, each blamed on `PREFIX.KEY`.
+fn push_sets(sets: &mut Vec<SetArg>, prefix: &str, map: &serde_yaml::Mapping) {
+    for (k, v) in map {
+        let key = k.as_str().unwrap_or_default();
+        sets.push((
+            format!("{key}={}", yaml_value(v)),
+            Some(format!("{prefix}.{key}")),
+        ));
+    }
 }
 
 /// A value as `--set` parses it (YAML in flow style where it fits).
@@ -135,37 +153,87 @@ pub fn resolve(spec: &LoadedSpec) -> Result<Vec<Cell>, ConfigError> {
         check_nav(spec, i)?;
         for family in s.families.keys() {
             for (k, &seed) in s.seeds.iter().enumerate() {
-                let sets = cell_sets(spec, family, seed);
-                let args: Vec<String> = sets.iter().map(|(a, _)| a.clone()).collect();
+                let mut sets = cell_sets(spec, family, seed);
                 // Envs and agent are built once per (method, family): the seed changes neither.
-                let loaded = if k == 0 {
-                    preflight::load(&method.config, &args)
-                } else {
-                    crate::config::load(&method.config, &args)
-                }
-                .map_err(|e| blame_override(spec, &sets, e))?;
-                if k == 0 {
+                let preflight = k == 0;
+                let loaded = load_cell(spec, &method.config, &sets, preflight)?;
+                if preflight {
                     check_cell(spec, i, &loaded)?;
                 }
+                let eval_config = if method.eval_set.is_empty() {
+                    loaded.config.clone()
+                } else {
+                    push_sets(
+                        &mut sets,
+                        &format!("methods.{i}.eval_set"),
+                        &method.eval_set,
+                    );
+                    load_cell(spec, &method.config, &sets, preflight)?.config
+                };
+                let trains = method.runs_from.as_ref().and_then(|m| s.method(m));
                 cells.push(Cell {
                     method: method.name.clone(),
                     family: family.clone(),
                     seed,
                     config: loaded.config,
+                    eval_config,
                     folder: method.folder(&spec.name).join(family),
+                    run_folder: trains.unwrap_or(method).folder(&spec.name).join(family),
+                    shares_run: trains.is_some(),
                 });
             }
         }
     }
+    check_shared_runs(spec, &cells)?;
     Ok(cells)
 }
 
-/// An error the experiment's own override caused is placed at that override's line.
-fn blame_override(
+/// A method that evaluates another's runs (`runs_from`) trains as that one does, cell by cell.
+fn check_shared_runs(spec: &LoadedSpec, cells: &[Cell]) -> Result<(), ConfigError> {
+    for cell in cells.iter().filter(|c| c.shares_run) {
+        let (i, method) = spec
+            .spec()
+            .methods
+            .iter()
+            .enumerate()
+            .find(|(_, m)| m.name == cell.method)
+            .expect("a cell's method is the file's");
+        let from = method.runs_from.as_deref().unwrap_or_default();
+        let source = cells
+            .iter()
+            .find(|c| c.method == from && c.family == cell.family && c.seed == cell.seed);
+        if source.is_some_and(|c| to_yaml(&c.config) != to_yaml(&cell.config)) {
+            return Err(spec.error(
+                &format!("methods.{i}.runs_from"),
+                format!(
+                    "`{from}` trains {} with another config than `{}`; one run cannot be both",
+                    cell_path(from, &cell.family, cell.seed),
+                    cell.method
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A method's config with a cell's overrides, its envs and agent built too when `preflight`.
+fn load_cell(
     spec: &LoadedSpec,
-    sets: &[(String, Option<String>)],
-    e: ConfigError,
-) -> ConfigError {
+    config: &Path,
+    sets: &[SetArg],
+    preflight: bool,
+) -> Result<Loaded<Experiment>, ConfigError> {
+    let args: Vec<String> = sets.iter().map(|(a, _)| a.clone()).collect();
+    if preflight {
+        preflight::load(config, &args)
+    } else {
+        crate::config::load(config, &args)
+    }
+    .map_err(|e| blame_override(spec, sets, e))
+}
+
+/// An error the experiment's own override caused is placed at that override's line.
+fn blame_override(spec: &LoadedSpec, sets: &[SetArg], e: ConfigError) -> ConfigError {
     let from = sets
         .iter()
         .find_map(|(arg, key)| (e.origin == format!("--set {arg}")).then_some(key.as_ref()));

@@ -127,12 +127,32 @@ pub fn preset_name<T: serde::Serialize>(p: &T) -> String {
     to_yaml(p).trim_end().to_string()
 }
 
+/// `, evaluated with `KEY: VALUE`, …` for a method with evaluation-only overrides.
+fn evaluated_with(m: &Method) -> String {
+    let sets: Vec<String> = m
+        .eval_set
+        .iter()
+        .map(|(k, v)| format!("`{}: {}`", k.as_str().unwrap_or_default(), preset_name(v)))
+        .collect();
+    if sets.is_empty() {
+        return String::new();
+    }
+    format!(", evaluated with {}", sets.join(", "))
+}
+
 fn protocol(name: &str, spec: &ExperimentSpec) -> String {
     let e = &spec.eval;
     let methods: Vec<String> = spec
         .methods
         .iter()
-        .map(|m| format!("`{}` (`{}`)", m.name, m.config.display()))
+        .map(|m| {
+            format!(
+                "`{}` (`{}`{})",
+                m.name,
+                m.config.display(),
+                evaluated_with(m)
+            )
+        })
         .collect();
     let seeds: Vec<String> = spec.seeds.iter().map(u64::to_string).collect();
     let counts: Vec<String> = e.sweep.counts.iter().map(usize::to_string).collect();

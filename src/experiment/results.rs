@@ -3,6 +3,7 @@
 //! ```text
 //! cell.json        method, family, seed, commit (+ dirty), wall times, env steps and env steps/s
 //! config.yaml      the resolved training config
+//! eval_config.yaml the config evaluated, where the method's `eval_set` makes it another one
 //! eval/P.json      the `eval --json` report of each scenario P (static, mild, dense)
 //! sweep.json       [{pedestrians, eval}] on the sweep scenario, one per count
 //! curve.json       the run's `val/*` rows of metrics.jsonl (with update and env_steps)
@@ -147,9 +148,14 @@ pub fn same_config(stored: &str, config: &Experiment) -> bool {
         .is_ok_and(|loaded| to_yaml(&loaded.config) == to_yaml(config))
 }
 
-/// Why the result in `dir` is not one of `config` under the protocol `eval`, or `None` when it
-/// is.
-pub fn difference(dir: &Path, config: &Experiment, eval: &EvalProtocol) -> Option<String> {
+/// Why the result in `dir` is not one of `config` evaluated as `eval_config` under the protocol
+/// `eval`, or `None` when it is.
+pub fn difference(
+    dir: &Path,
+    config: &Experiment,
+    eval_config: &Experiment,
+    eval: &EvalProtocol,
+) -> Option<String> {
     let world = world_of(dir);
     if world != WORLD_VERSION {
         return Some(format!(
@@ -160,8 +166,15 @@ pub fn difference(dir: &Path, config: &Experiment, eval: &EvalProtocol) -> Optio
     if !same_config(&stored, config) {
         return Some("was trained with another config".into());
     }
+    let evaluated = std::fs::read_to_string(dir.join(EVAL_CONFIG)).unwrap_or(stored);
+    if !same_config(&evaluated, eval_config) {
+        return Some("was evaluated with other agent settings (`eval_set`)".into());
+    }
     protocol_difference(dir, eval)
 }
+
+/// The file of a result folder that holds the config evaluated, where it is not `config.yaml`.
+pub const EVAL_CONFIG: &str = "eval_config.yaml";
 
 /// A result folder that cannot be read.
 #[derive(Debug, thiserror::Error)]

@@ -3,7 +3,9 @@
 //! written as one result folder. Cells run one after another, or `jobs` at a time on threads
 //! of this process (each cell's training is single-process already; a thread pool keeps the
 //! cells' order and the Ctrl-C handling in one place). A cell whose result is of another config
-//! or protocol than the file's today (its method changed since) runs again.
+//! or protocol than the file's today (its method changed since) runs again. The cells of a
+//! method that evaluates another's runs (`runs_from`) run after all others, and train nothing
+//! where that run is complete.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -104,26 +106,45 @@ pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
         return summary;
     }
     let commit = provenance::current();
-    let next = AtomicUsize::new(0);
     let done = Mutex::new(summary);
+    // Cells that evaluate another method's runs wait until every run is trained: two cells
+    // never train one run directory at once.
+    let (shared, own): (Vec<&Cell>, Vec<&Cell>) = pending.iter().partition(|c| c.shares_run);
+    let total = pending.len();
+    run_pool(spec, &own, 0, total, opts, &commit, &done);
+    run_pool(spec, &shared, own.len(), total, opts, &commit, &done);
+    done.into_inner().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Run `cells`, `opts.jobs` at a time; `offset` and `total` number them in the log.
+fn run_pool(
+    spec: &LoadedSpec,
+    cells: &[&Cell],
+    offset: usize,
+    total: usize,
+    opts: &RunOptions,
+    commit: &Commit,
+    done: &Mutex<RunSummary>,
+) {
+    let next = AtomicUsize::new(0);
     let worker = || loop {
         let i = next.fetch_add(1, Ordering::SeqCst);
-        if i >= pending.len() || opts.stop.load(Ordering::SeqCst) {
+        if i >= cells.len() || opts.stop.load(Ordering::SeqCst) {
             break;
         }
-        let cell = pending[i];
+        let (cell, n) = (cells[i], offset + i + 1);
         let id = cell.id();
-        eprintln!("[{}/{}] {id}: start", i + 1, pending.len());
-        let outcome = run_cell(spec, cell, opts, &commit);
+        eprintln!("[{n}/{total}] {id}: start");
+        let outcome = run_cell(spec, cell, opts, commit);
         let mut s = done.lock().unwrap_or_else(|p| p.into_inner());
         match outcome {
             Ok(Outcome::Finished) => {
-                eprintln!("[{}/{}] {id}: done", i + 1, pending.len());
+                eprintln!("[{n}/{total}] {id}: done");
                 s.finished.push(id);
             }
             Ok(Outcome::Interrupted) => s.interrupted.push(id),
             Err(e) => {
-                eprintln!("[{}/{}] {id}: failed: {e}", i + 1, pending.len());
+                eprintln!("[{n}/{total}] {id}: failed: {e}");
                 s.failed.push((id, e.to_string()));
             }
         }
@@ -133,7 +154,6 @@ pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
             scope.spawn(worker);
         }
     });
-    done.into_inner().unwrap_or_else(|p| p.into_inner())
 }
 
 /// Every result a method shares with another experiment's row (`results_from`) must be of
@@ -174,7 +194,7 @@ fn run_cell(
     opts: &RunOptions,
     commit: &Commit,
 ) -> Result<Outcome, CellError> {
-    let run_dir = cell.dir(&opts.runs);
+    let run_dir = cell.run_dir(&opts.runs);
     let config_yaml = to_yaml(&cell.config);
     let resume = prepare_run(&run_dir, &cell.config, &config_yaml)?;
     let steps_before = if resume {
@@ -219,6 +239,10 @@ fn run_cell(
         resumed: resume,
     };
     files.insert("cell.json".into(), pretty(&info));
+    let eval_yaml = to_yaml(&cell.eval_config);
+    if eval_yaml != config_yaml {
+        files.insert(results::EVAL_CONFIG.into(), eval_yaml.into_bytes());
+    }
     files.insert("config.yaml".into(), config_yaml.into_bytes());
     let curve = results::validation_rows(&run_dir.join("metrics.jsonl"));
     files.insert("curve.json".into(), pretty(&curve));
@@ -271,7 +295,7 @@ fn evaluations(spec: &LoadedSpec, cell: &Cell, run_dir: &Path) -> Result<Files, 
     let mut files = Files::new();
     let mut sweep = Vec::new();
     for case in eval_cases(eval) {
-        let env = eval_env(&cell.config.env, eval, case);
+        let env = eval_env(&cell.eval_config.env, eval, case);
         let episodes = match case {
             EvalCase::Scenario(_) => eval.episodes,
             EvalCase::Pedestrians(_) => eval.sweep.episodes,
@@ -282,7 +306,7 @@ fn evaluations(spec: &LoadedSpec, cell: &Cell, run_dir: &Path) -> Result<Files, 
             policy: eval.policy,
             trace: None,
         };
-        let report: EvalReport = evaluate(&cell.config, &env, run_dir, opts)?;
+        let report: EvalReport = evaluate(&cell.eval_config, &env, run_dir, opts)?;
         match case {
             EvalCase::Scenario(p) => {
                 let name = preset_name(&p);

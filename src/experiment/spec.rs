@@ -10,6 +10,9 @@
 //!   - {name: full, config: configs/hwm_nav.yaml,
 //!      results_from: table1/hwm} # the same training as another experiment's row: its
 //!                                # cells are shared, not trained twice
+//!   - {name: hwm_filter, config: configs/hwm_nav.yaml, runs_from: hwm,
+//!      eval_set: {agent.risk_block: 0.98}}   # hwm's trained runs (trained once), evaluated
+//!                                # with these agent keys; part of the cells' protocol
 //! reference: hwm                 # Welch's p of every other method is against this one
 //! seeds: [0, 1, 2, 3, 4]
 //! set: {trainer.total_steps: 3000000}    # overrides of every cell (`--set` key paths)
@@ -69,6 +72,15 @@ pub struct Method {
     /// in both reports. `experiment run` checks that a shared result matches this row.
     #[serde(default)]
     pub results_from: Option<String>,
+    /// Another method of this file whose trained runs this one evaluates (with its own
+    /// `eval_set`): the same training config, trained once. Its cells run after all others.
+    #[serde(default)]
+    pub runs_from: Option<String>,
+    /// Overrides of the agent for evaluation only (`agent.` key paths, applied after the
+    /// cell's own): how the trained policy acts, e.g. a filter on its own risk predictions.
+    /// They are part of the cells' protocol, so a result evaluated otherwise is stale.
+    #[serde(default)]
+    pub eval_set: serde_yaml::Mapping,
 }
 
 impl Method {
@@ -274,8 +286,38 @@ impl ExperimentSpec {
                     || format!("`{from}`: must be EXPERIMENT/METHOD, e.g. `table1/hwm`"),
                 )?;
             }
+            self.check_runs_from(i)?;
+            check_eval_sets(&format!("methods.{i}.eval_set"), &m.eval_set)?;
         }
         Ok(())
+    }
+
+    /// `runs_from` names another method of the file that trains its own runs.
+    fn check_runs_from(&self, i: usize) -> Result<(), Invalid> {
+        let m = &self.methods[i];
+        let Some(from) = &m.runs_from else {
+            return Ok(());
+        };
+        let key = format!("methods.{i}.runs_from");
+        let source = self.methods.iter().find(|o| &o.name == from);
+        check(source.is_some() && from != &m.name, &key, || {
+            format!(
+                "`{from}`: must name another method of this file (methods: {})",
+                self.method_names()
+            )
+        })?;
+        check(source.is_some_and(|s| s.runs_from.is_none()), &key, || {
+            format!("`{from}` evaluates another method's runs itself; name that method")
+        })?;
+        check(m.results_from.is_none(), &key, || {
+            "a method with `results_from` has no runs of its own to share; give one of the two"
+                .into()
+        })
+    }
+
+    /// The method named `name`.
+    pub fn method(&self, name: &str) -> Option<&Method> {
+        self.methods.iter().find(|m| m.name == name)
     }
 
     fn method_names(&self) -> String {
@@ -336,6 +378,21 @@ fn check_sets(key: &str, sets: &serde_yaml::Mapping) -> Result<(), Invalid> {
             .is_some_and(|k| !k.is_empty() && !k.split('.').any(str::is_empty));
         check(ok, key, || {
             format!("keys must be dotted key paths such as `trainer.total_steps`, got {k:?}")
+        })?;
+    }
+    Ok(())
+}
+
+/// Evaluation-only overrides set the agent alone: the env, the task and the protocol are the
+/// experiment's, the same for every method.
+fn check_eval_sets(key: &str, sets: &serde_yaml::Mapping) -> Result<(), Invalid> {
+    check_sets(key, sets)?;
+    for (k, _) in sets {
+        let k = k.as_str().unwrap_or_default();
+        check(k.starts_with("agent."), &format!("{key}.{k}"), || {
+            "evaluation-only overrides may set `agent.` keys only (how the trained policy acts); \
+             the env and the protocol are the experiment's"
+                .into()
         })?;
     }
     Ok(())
