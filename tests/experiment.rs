@@ -490,6 +490,21 @@ fn a_method_evaluating_anothers_runs_with_its_eval_set_trains_nothing_and_is_sta
         dense("hwm"),
         "the same run, the same episodes"
     );
+
+    // hwm's result stays current without its run; the one to evaluate is not trained anew.
+    std::fs::remove_dir_all(tmp.path().join("runs/blocked/hwm"))?;
+    write("name: blocked, runs_from: hwm, eval_set: {agent.risk_block: 0.001}").unwrap();
+    let out = run(&file, tmp.path()).output()?;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    let why = "holds no run of this config and world; a method with `runs_from` evaluates a \
+               trained run and trains none";
+    assert!(stderr.contains(why), "{stderr}");
+    assert!(!tmp.path().join("runs/blocked/hwm").exists());
+    assert!(
+        read("blocked", "eval_config.yaml").is_err(),
+        "the old result stays"
+    );
     Ok(())
 }
 

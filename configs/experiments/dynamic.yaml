@@ -19,6 +19,11 @@ methods:
     eval_set: {agent.risk_block: 0.98, agent.risk_patience: 12, agent.stop_gate: true}
   - name: ppo_e2e
     config: configs/ppo_nav.yaml
+  # The STOP gate is an option of every agent: ppo_e2e's runs evaluated with it too.
+  - name: ppo_e2e_gate
+    config: configs/ppo_nav.yaml
+    runs_from: ppo_e2e
+    eval_set: {agent.stop_gate: true}
   - name: single_wm
     config: configs/baselines/single_wm.yaml
 reference: hwm_filter

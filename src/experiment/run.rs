@@ -4,8 +4,8 @@
 //! of this process (each cell's training is single-process already; a thread pool keeps the
 //! cells' order and the Ctrl-C handling in one place). A cell whose result is of another config
 //! or protocol than the file's today (its method changed since) runs again. The cells of a
-//! method that evaluates another's runs (`runs_from`) run after all others, and train nothing
-//! where that run is complete.
+//! method that evaluates another's runs (`runs_from`) run after all others and train nothing:
+//! a run that is missing or not trained to the end fails the cell.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -195,6 +195,9 @@ fn run_cell(
     commit: &Commit,
 ) -> Result<Outcome, CellError> {
     let run_dir = cell.run_dir(&opts.runs);
+    if cell.shares_run {
+        check_trained(cell, &run_dir)?;
+    }
     let config_yaml = to_yaml(&cell.config);
     let resume = prepare_run(&run_dir, &cell.config, &config_yaml)?;
     let steps_before = if resume {
@@ -255,12 +258,7 @@ fn run_cell(
 /// config (the method or the overrides changed since) or of another world version is started
 /// over.
 fn prepare_run(run_dir: &Path, config: &Experiment, config_yaml: &str) -> Result<bool, CellError> {
-    let config_path = run_dir.join("config.yaml");
-    let world_path = run_dir.join("world");
-    let same_config = std::fs::read_to_string(&config_path)
-        .is_ok_and(|stored| results::same_config(&stored, config));
-    let same_world =
-        std::fs::read_to_string(&world_path).is_ok_and(|w| w.trim() == WORLD_VERSION.to_string());
+    let (same_config, same_world) = same_run(run_dir, config);
     if checkpoint::exists(run_dir) && same_config && same_world {
         return Ok(true);
     }
@@ -275,10 +273,43 @@ fn prepare_run(run_dir: &Path, config: &Experiment, config_yaml: &str) -> Result
         std::fs::remove_dir_all(run_dir).map_err(io(run_dir))?;
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
+    let (config_path, world_path) = (run_dir.join("config.yaml"), run_dir.join("world"));
     checkpoint::write_atomic(&config_path, config_yaml.as_bytes()).map_err(io(&config_path))?;
     checkpoint::write_atomic(&world_path, WORLD_VERSION.to_string().as_bytes())
         .map_err(io(&world_path))?;
     Ok(false)
+}
+
+/// Whether the run directory's run is of `config`, and of this world version.
+fn same_run(run_dir: &Path, config: &Experiment) -> (bool, bool) {
+    let same_config = std::fs::read_to_string(run_dir.join("config.yaml"))
+        .is_ok_and(|stored| results::same_config(&stored, config));
+    let same_world = std::fs::read_to_string(run_dir.join("world"))
+        .is_ok_and(|w| w.trim() == WORLD_VERSION.to_string());
+    (same_config, same_world)
+}
+
+/// A cell that evaluates another method's run (`runs_from`) trains none: the run must be on
+/// disk, of the cell's config and world, and trained to the end. (Training it here would make
+/// a run other than the one the method's own result came from.)
+fn check_trained(cell: &Cell, run_dir: &Path) -> Result<(), CellError> {
+    let untrained = |why: String| {
+        CellError::Io(format!(
+            "{}: {why}; a method with `runs_from` evaluates a trained run and trains none",
+            run_dir.display()
+        ))
+    };
+    let (same_config, same_world) = same_run(run_dir, &cell.config);
+    if !(checkpoint::exists(run_dir) && same_config && same_world) {
+        return Err(untrained("holds no run of this config and world".into()));
+    }
+    let (steps, total) = (resumed_env_steps(run_dir)?, cell.config.trainer.total_steps);
+    if steps < total {
+        return Err(untrained(format!(
+            "its run stopped at {steps} of {total} env steps"
+        )));
+    }
+    Ok(())
 }
 
 /// The env steps of the checkpoint a run resumes from.
