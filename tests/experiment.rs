@@ -442,7 +442,11 @@ fn a_method_evaluating_anothers_runs_with_its_eval_set_trains_nothing_and_is_sta
         let methods = ["name: hwm", blocked];
         let text = tiny_experiment(&methods, "[0]", 64, 4)
             .replace("ppo_nav.yaml", "hwm_nav.yaml")
-            .replace("eval: {", "eval: {policy: sample, ");
+            .replace("eval: {", "eval: {policy: sample, ")
+            .replace(
+                "set:\n",
+                "set:\n  validation.every_steps: 32\n  validation.episodes: 1\n",
+            );
         std::fs::write(&file, text)
     };
     let results = tmp.path().join("results/blocked");
@@ -490,6 +494,21 @@ fn a_method_evaluating_anothers_runs_with_its_eval_set_trains_nothing_and_is_sta
         dense("hwm"),
         "the same run, the same episodes"
     );
+
+    // A run that is not the one hwm's result came from (another validation curve) is refused.
+    assert_eq!(json("hwm", "curve.json").as_array().map(Vec::len), Some(2));
+    let curve = cell("hwm").join("curve.json");
+    let recorded = std::fs::read_to_string(&curve)?;
+    std::fs::write(&curve, "[]")?;
+    write("name: blocked, runs_from: hwm, eval_set: {agent.risk_block: 0.001}").unwrap();
+    let out = run(&file, tmp.path()).output()?;
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("not the run") && stderr.contains("their validation curves differ"),
+        "{stderr}"
+    );
+    std::fs::write(&curve, recorded)?;
 
     // hwm's result stays current without its run; the one to evaluate is not trained anew.
     std::fs::remove_dir_all(tmp.path().join("runs/blocked/hwm"))?;

@@ -5,7 +5,8 @@
 //! cells' order and the Ctrl-C handling in one place). A cell whose result is of another config
 //! or protocol than the file's today (its method changed since) runs again. The cells of a
 //! method that evaluates another's runs (`runs_from`) run after all others and train nothing:
-//! a run that is missing or not trained to the end fails the cell.
+//! a run that is missing, not trained to the end, or not the one that method's result came from
+//! fails the cell.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -17,7 +18,7 @@ use hwmrl_envs::WORLD_VERSION;
 use super::cell::{eval_cases, eval_env, Cell, EvalCase};
 use super::provenance::{self, Commit};
 use super::report::preset_name;
-use super::results::{self, CellInfo, Files, SweepPoint};
+use super::results::{self, seed_folder, CellInfo, Files, SweepPoint};
 use super::spec::LoadedSpec;
 use crate::checkpoint;
 use crate::config::{to_yaml, ConfigError, Experiment};
@@ -197,6 +198,7 @@ fn run_cell(
     let run_dir = cell.run_dir(&opts.runs);
     if cell.shares_run {
         check_trained(cell, &run_dir)?;
+        check_same_run(cell, &run_dir, &opts.results)?;
     }
     let config_yaml = to_yaml(&cell.config);
     let resume = prepare_run(&run_dir, &cell.config, &config_yaml)?;
@@ -310,6 +312,27 @@ fn check_trained(cell: &Cell, run_dir: &Path) -> Result<(), CellError> {
         )));
     }
     Ok(())
+}
+
+/// The run a `runs_from` cell evaluates is the one its method's result came from, where that
+/// method has a result: their validation curves (`curve.json` against the run's log) are the
+/// same. (A run trained again after that result, or copied from elsewhere, has another curve;
+/// runs without validation cannot be told apart this way.)
+fn check_same_run(cell: &Cell, run_dir: &Path, results: &Path) -> Result<(), CellError> {
+    let source = results.join(&cell.run_folder).join(seed_folder(cell.seed));
+    let Ok(text) = std::fs::read_to_string(source.join("curve.json")) else {
+        return Ok(());
+    };
+    let recorded: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap_or_default();
+    if recorded == results::validation_rows(&run_dir.join("metrics.jsonl")) {
+        return Ok(());
+    }
+    Err(CellError::Io(format!(
+        "{}: not the run {} came from (their validation curves differ); train that cell again \
+         or give this method its own runs",
+        run_dir.display(),
+        source.display()
+    )))
 }
 
 /// The env steps of the checkpoint a run resumes from.

@@ -74,7 +74,8 @@ pub struct Method {
     pub results_from: Option<String>,
     /// Another method of this file whose trained runs this one evaluates (with its own
     /// `eval_set`): the same training config, trained once. Its cells run after all others and
-    /// train nothing; a run not on disk or not trained to the end fails the cell.
+    /// train nothing. A run not on disk, not trained to the end, or not the one that method's
+    /// result came from (another validation curve) fails the cell.
     #[serde(default)]
     pub runs_from: Option<String>,
     /// Overrides of the agent for evaluation only (`agent.` key paths, applied after the
