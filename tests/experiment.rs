@@ -472,7 +472,7 @@ fn a_method_evaluating_anothers_runs_with_its_eval_set_trains_nothing_and_is_sta
     succeed(&mut report(&file, &tmp.path().join("results"), &docs));
     let text = std::fs::read_to_string(docs.join("blocked.md"))?;
     assert!(
-        text.contains("hwm_nav.yaml`, evaluated with `agent.risk_block: 0.001`)"),
+        text.contains("hwm_nav.yaml`, `hwm`'s runs, evaluated with `agent.risk_block: 0.001`)"),
         "{text}"
     );
 

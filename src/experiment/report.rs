@@ -127,17 +127,22 @@ pub fn preset_name<T: serde::Serialize>(p: &T) -> String {
     to_yaml(p).trim_end().to_string()
 }
 
-/// `, evaluated with `KEY: VALUE`, …` for a method with evaluation-only overrides.
+/// `, METHOD's runs` and `, evaluated with `KEY: VALUE`, …` for a method that evaluates
+/// another's runs and one with evaluation-only overrides.
 fn evaluated_with(m: &Method) -> String {
+    let mut s = m
+        .runs_from
+        .as_ref()
+        .map_or(String::new(), |from| format!(", `{from}`'s runs"));
     let sets: Vec<String> = m
         .eval_set
         .iter()
         .map(|(k, v)| format!("`{}: {}`", k.as_str().unwrap_or_default(), preset_name(v)))
         .collect();
-    if sets.is_empty() {
-        return String::new();
+    if !sets.is_empty() {
+        s += &format!(", evaluated with {}", sets.join(", "));
     }
-    format!(", evaluated with {}", sets.join(", "))
+    s
 }
 
 fn protocol(name: &str, spec: &ExperimentSpec) -> String {
