@@ -2,8 +2,9 @@
 # test episodes per preset (table1 uses 200), seeds 0-2. hwm_filter is hwm's trained runs
 # evaluated with the risk filter chosen on the validation split (docs/measurements-2026-12.md,
 # "A patient risk block"): FORWARD masked where the local model's σ(r̂) ahead exceeds 0.98, for
-# at most 12 steps in a row, and no STOP beyond the success distance. It is the reference of
-# Welch's tests. Training and validation are table1's (`set` below is the same), so a table1 run
+# at most 12 steps in a row. It is the reference of Welch's tests. hwm_filter_gate adds the STOP
+# gate (no STOP beyond the success distance), which raises SR but keeps a robot that would
+# have stopped in contact with a pedestrian there until the time limit. Training and validation are table1's (`set` below is the same), so a table1 run
 # directory of the same method and seed can be copied to runs/dynamic/ and is evaluated without
 # retraining.
 #
@@ -14,6 +15,10 @@ methods:
   - name: hwm
     config: configs/hwm_nav.yaml
   - name: hwm_filter
+    config: configs/hwm_nav.yaml
+    runs_from: hwm
+    eval_set: {agent.risk_block: 0.98, agent.risk_patience: 12}
+  - name: hwm_filter_gate
     config: configs/hwm_nav.yaml
     runs_from: hwm
     eval_set: {agent.risk_block: 0.98, agent.risk_patience: 12, agent.stop_gate: true}

@@ -104,7 +104,12 @@ agent:
   blocked_below: 0.2
   prune_candidates: false
   low_reads_local_state: false
+  high_detach: false
   risk_shield: 2.0
+  risk_shield_relative: false
+  risk_block: null
+  risk_patience: null
+  stop_gate: false
   goal_bias: 0.0
   adapt: surprise
   alpha0: 1.0
@@ -139,6 +144,7 @@ trainer:
   ent_coef: 0.03
   head_ent_coef:
     high: 0.0
+  ent_schedule: linear
   vf_coef: 0.5
   max_grad_norm: 0.5
   target_kl: null
