@@ -28,8 +28,6 @@ pub struct Cell {
     pub folder: PathBuf,
     /// The same below the runs root: `folder`, or that of the method whose runs it evaluates.
     pub run_folder: PathBuf,
-    /// Whether the cell evaluates another method's runs (`runs_from`).
-    pub shares_run: bool,
 }
 
 impl Cell {
@@ -47,6 +45,11 @@ impl Cell {
     /// The cell's result folder below the results root `root`.
     pub fn dir(&self, root: &Path) -> PathBuf {
         self.parent(root).join(seed_folder(self.seed))
+    }
+
+    /// Whether the cell evaluates another method's runs (`runs_from`).
+    pub fn shares_run(&self) -> bool {
+        self.run_folder != self.folder
     }
 
     /// The cell's run directory below the runs root `root`.
@@ -179,7 +182,6 @@ pub fn resolve(spec: &LoadedSpec) -> Result<Vec<Cell>, ConfigError> {
                     eval_config,
                     folder: method.folder(&spec.name).join(family),
                     run_folder: trains.unwrap_or(method).folder(&spec.name).join(family),
-                    shares_run: trains.is_some(),
                 });
             }
         }
@@ -190,27 +192,24 @@ pub fn resolve(spec: &LoadedSpec) -> Result<Vec<Cell>, ConfigError> {
 
 /// A method that evaluates another's runs (`runs_from`) trains as that one does, cell by cell.
 fn check_shared_runs(spec: &LoadedSpec, cells: &[Cell]) -> Result<(), ConfigError> {
-    for cell in cells.iter().filter(|c| c.shares_run) {
-        let (i, method) = spec
-            .spec()
-            .methods
-            .iter()
-            .enumerate()
-            .find(|(_, m)| m.name == cell.method)
-            .expect("a cell's method is the file's");
-        let from = method.runs_from.as_deref().unwrap_or_default();
-        let source = cells
-            .iter()
-            .find(|c| c.method == from && c.family == cell.family && c.seed == cell.seed);
-        if source.is_some_and(|c| to_yaml(&c.config) != to_yaml(&cell.config)) {
-            return Err(spec.error(
-                &format!("methods.{i}.runs_from"),
-                format!(
-                    "`{from}` trains {} with another config than `{}`; one run cannot be both",
-                    cell_path(from, &cell.family, cell.seed),
-                    cell.method
-                ),
-            ));
+    for (i, method) in spec.spec().methods.iter().enumerate() {
+        let Some(from) = &method.runs_from else {
+            continue;
+        };
+        for cell in cells.iter().filter(|c| c.method == method.name) {
+            let source = cells
+                .iter()
+                .find(|c| &c.method == from && c.family == cell.family && c.seed == cell.seed);
+            if source.is_some_and(|c| to_yaml(&c.config) != to_yaml(&cell.config)) {
+                return Err(spec.error(
+                    &format!("methods.{i}.runs_from"),
+                    format!(
+                        "`{from}` trains {} with another config than `{}`; one run cannot be both",
+                        cell_path(from, &cell.family, cell.seed),
+                        cell.method
+                    ),
+                ));
+            }
         }
     }
     Ok(())

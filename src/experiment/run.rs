@@ -110,7 +110,7 @@ pub fn run(spec: &LoadedSpec, cells: &[Cell], opts: &RunOptions) -> RunSummary {
     let done = Mutex::new(summary);
     // Cells that evaluate another method's runs wait until every run is trained: two cells
     // never train one run directory at once.
-    let (shared, own): (Vec<&Cell>, Vec<&Cell>) = pending.iter().partition(|c| c.shares_run);
+    let (shared, own): (Vec<&Cell>, Vec<&Cell>) = pending.iter().partition(|c| c.shares_run());
     let total = pending.len();
     run_pool(spec, &own, 0, total, opts, &commit, &done);
     run_pool(spec, &shared, own.len(), total, opts, &commit, &done);
@@ -196,7 +196,7 @@ fn run_cell(
     commit: &Commit,
 ) -> Result<Outcome, CellError> {
     let run_dir = cell.run_dir(&opts.runs);
-    if cell.shares_run {
+    if cell.shares_run() {
         check_trained(cell, &run_dir)?;
         check_same_run(cell, &run_dir, &opts.results)?;
     }

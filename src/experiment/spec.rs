@@ -301,7 +301,7 @@ impl ExperimentSpec {
             return Ok(());
         };
         let key = format!("methods.{i}.runs_from");
-        let source = self.methods.iter().find(|o| &o.name == from);
+        let source = self.method(from);
         check(source.is_some() && from != &m.name, &key, || {
             format!(
                 "`{from}`: must name another method of this file (methods: {})",
